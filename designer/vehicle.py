@@ -336,14 +336,6 @@ def preset_names() -> tuple[str, ...]:
     return tuple(sorted(n for n, data in _preset_tables().items() if WHOLE_CAR_TABLE not in data))
 
 
-def vehicle_help() -> str:
-    """What --vehicle accepts, for the help of every command."""
-    from designer.whole_car import whole_car_preset_names
-
-    return (f"a quarter-car preset ({', '.join(preset_names())}), a whole car for bump and "
-            f"random ({', '.join(whole_car_preset_names())}), or a vehicle TOML file")
-
-
 def load_vehicle(name_or_path: str | None) -> Vehicle:
     """A preset by name, or a vehicle file by path; None is the paper's vehicle."""
     if name_or_path is None or name_or_path == PAPER_VEHICLE_NAME:

@@ -89,6 +89,7 @@ from designer.vehicle import (
     Actuator,
     ScenarioDefaults,
     Vehicle,
+    preset_names,
     read_extras,
     read_table,
     unknown_keys,
@@ -717,6 +718,12 @@ def whole_car_preset_names() -> tuple[str, ...]:
             if is_whole_car(data):
                 names.append(p.name.removesuffix(".toml"))
     return tuple(sorted(names))
+
+
+def vehicle_help() -> str:
+    """What --vehicle accepts on the commands that take a whole car too, for their help."""
+    return (f"a quarter-car preset ({', '.join(preset_names())}), a whole car for bump and "
+            f"random ({', '.join(whole_car_preset_names())}), or a vehicle TOML file")
 
 
 def load_whole_car(name_or_path: str | Path) -> WholeCar:

@@ -85,6 +85,28 @@ def test_validate_imports_only_downward():
     assert not bad, sorted(bad)
 
 
+def test_no_import_cycles():
+    """Among the project's own modules (a `from package import module` counts as importing
+    both), so each module can be read after the ones it uses."""
+    graph = {m: {i for i in imports if i in MODULES and i != m} for m, imports in IMPORTS.items()}
+    done, on_path, cycles = set(), [], []
+
+    def visit(module):
+        on_path.append(module)
+        for target in sorted(graph[module]):
+            if target in on_path:
+                cycles.append(on_path[on_path.index(target):] + [target])
+            elif target not in done:
+                visit(target)
+        on_path.pop()
+        done.add(module)
+
+    for module in sorted(graph):
+        if module not in done:
+            visit(module)
+    assert not cycles, [" -> ".join(c) for c in cycles]
+
+
 @pytest.mark.parametrize("library", sorted(ONLY_IN))
 def test_heavy_libraries_live_in_one_module(library):
     users = {m for m, imports in IMPORTS.items() if any(_top(i) == library for i in imports)}

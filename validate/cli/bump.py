@@ -60,7 +60,7 @@ def scenario_from_args(args: argparse.Namespace):
 def run(args: argparse.Namespace) -> int:
     """Check every input and output, run the bump, write the files, print the table (a
     whole car's own way, validate.cli.whole_car, when --vehicle is one)."""
-    from validate.cli import whole_car
+    import validate.cli.whole_car as whole_car
 
     vehicle = whole_car.whole_car_from_args(args)
     if vehicle is not None:

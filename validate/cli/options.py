@@ -18,12 +18,15 @@ from pathlib import Path
 from typing import Any
 
 from designer.parameters import PAPER_MASS_RANGE
-from designer.vehicle import vehicle_help
+from designer.whole_car import vehicle_help
 from suite import cli, files
 from suite.errors import EXIT_OK, EXIT_VERDICT, InputError
 from validate.sim.defaults import BUMP_TIMESTEP_S, RANDOM_TIMESTEP_S  # noqa: F401 (re-exported)
 
 RECORDINGS_DIR = Path("recordings")
+# More seeded roads than this is a typo: the RMS over a whole road period barely depends on
+# the road (only the phases of eq. (45) are random; measured spread 1.3e-3 over 50 roads).
+MAX_RANDOM_TESTS = 100_000
 MASS_ESTIMATORS = ("rls",)
 DELAY_PROFILE_SYNTAX = ("constant (--delay-ms); sinusoidal,min_ms=A,max_ms=B,rate_hz=F; "
                         "sawtooth,min_ms=A,max_ms=B,rate_hz=F; random,min_ms=A,max_ms=B"

@@ -11,10 +11,6 @@ from suite import cli
 from suite.errors import InputError
 from validate.sim.defaults import RANDOM_N_ROADS
 
-# More seeded roads than this is a typo: the RMS over a whole road period barely depends on
-# the road (only the phases of eq. (45) are random; measured spread 1.3e-3 over 50 roads).
-MAX_TESTS = 100_000
-
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Options of `validate random`."""
@@ -52,7 +48,7 @@ def scenario_from_args(args: argparse.Namespace):
     speed = kmh_to_m_per_s(defaults.random_speed_kmh if args.speed_kmh is None
                            else cli.positive("--speed-kmh", args.speed_kmh))
     road = defaults.random_road_class if args.road is None else args.road
-    cli.count("--tests", args.tests, minimum=1, maximum=MAX_TESTS)
+    cli.count("--tests", args.tests, minimum=1, maximum=options.MAX_RANDOM_TESTS)
     cli.count("--seed", args.seed, minimum=0)
     try:
         window_s = RandomRoad.iso_class(road, speed_m_per_s=speed).period_s
@@ -72,7 +68,7 @@ def scenario_from_args(args: argparse.Namespace):
 def run(args: argparse.Namespace) -> int:
     """Check every input and output, run the roads, write the files, print the table (a
     whole car's own way, validate.cli.whole_car, when --vehicle is one)."""
-    from validate.cli import whole_car
+    import validate.cli.whole_car as whole_car
 
     vehicle = whole_car.whole_car_from_args(args)
     if vehicle is not None:

@@ -202,7 +202,6 @@ def bump_scenario_from_args(args: argparse.Namespace, vehicle: WholeCar):
 
 def random_scenario_from_args(args: argparse.Namespace, vehicle: WholeCar):
     """The `WholeCarRandomScenario` of the options, every input checked."""
-    from validate.cli.random import MAX_TESTS
     from validate.scenarios.whole_car import WholeCarRandomScenario
     from validate.sim.roads import kmh_to_m_per_s
     from validate.sim.two_track import COHERENCES
@@ -215,7 +214,7 @@ def random_scenario_from_args(args: argparse.Namespace, vehicle: WholeCar):
     road = getattr(args, "road", None) or defaults.random_road_class
     if road.strip().upper() not in ("B", "C", "D"):
         raise InputError(f"--road: unknown road class {road!r}; valid classes: B, C, D")
-    tests = cli.count("--tests", args.tests, minimum=1, maximum=MAX_TESTS)
+    tests = cli.count("--tests", args.tests, minimum=1, maximum=options.MAX_RANDOM_TESTS)
     seed = cli.count("--seed", args.seed, minimum=0)
     coherence = getattr(args, "coherence", None) or "isotropic"
     if coherence not in COHERENCES:
