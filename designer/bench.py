@@ -10,7 +10,11 @@ excluded by one warm-up evaluation per problem) for four kinds of gains on the p
 - unstable: random gains whose delayed loop is unstable at a vertex (the exact pre-screen
   answers without an SDP);
 - stable_not_certified: 2.3-3x the published state gains: stable, but the LMIs are
-  infeasible, so both the gamma_1 SDP and the auxiliary beta SDP run.
+  infeasible, so both the gamma_1 SDP and the auxiliary beta SDP run;
+- baselines on the published state gains, in the same run: `clarabel_reused` (the same
+  compiled DPP problem solved by Clarabel instead of designer.ipm) and `rebuilt_each_time` (a
+  fresh cvxpy build and compilation of the same LMIs for every evaluation, solved by
+  Clarabel, the cost without DPP reuse; REBUILD_REPEATS evaluations).
 
 Then the throughput of `processes` worker processes (one per core), each with its own
 problem, on the published state gains: wall time / evaluations.
@@ -32,6 +36,8 @@ import numpy as np
 
 # Entry-wise relative perturbation of the "feasible-looking" random gains.
 RANDOM_PERTURBATION = 0.10
+# Evaluations of the rebuild baseline (each ~0.1 s: build and compile dominate).
+REBUILD_REPEATS = 5
 
 
 def _stats(times_s: list[float], statuses: list[str], cpu_s: list[float]) -> dict[str, Any]:
@@ -50,6 +56,18 @@ def _time(problem, gains: list[np.ndarray]) -> dict[str, Any]:
     for K in gains:
         c0, t0 = time.process_time(), time.perf_counter()
         cert = problem.evaluate(K)
+        times.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+        statuses.append(cert.status)
+    return _stats(times, statuses, cpu)
+
+
+def _time_rebuilds(build, K: np.ndarray, n: int) -> dict[str, Any]:
+    """Like _time, with the problem built and compiled anew inside each timed evaluation."""
+    times, statuses, cpu = [], [], []
+    for _ in range(n):
+        c0, t0 = time.process_time(), time.perf_counter()
+        cert = build().evaluate(K)
         times.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
         statuses.append(cert.status)
@@ -150,6 +168,14 @@ def run_bench(*, repeats: int = 30, seed: int = 0, processes: int = 2,
         lambda: rng.uniform(-1e4, 1e4, K0.shape), lambda m: m <= tau_bar))
     out["categories"]["stable_not_certified"] = _time(state, draw(
         lambda: K0 * rng.uniform(2.3, 3.0), lambda m: m > tau_bar))
+    problem_args = dict(delay_bound_s=tau_bar, gamma2=DEFAULT_GAMMA2, solver="clarabel")
+    reused = CertificateProblem(vehicle.car, state.vertex_sprung_mass_kg, state.C,
+                                **problem_args)
+    reused.evaluate(K0)  # compile
+    out["categories"]["clarabel_reused"] = _time(reused, [K0] * repeats)
+    out["categories"]["rebuilt_each_time"] = _time_rebuilds(
+        lambda: CertificateProblem(vehicle.car, state.vertex_sprung_mass_kg, state.C,
+                                   **problem_args), K0, min(REBUILD_REPEATS, repeats))
     out["median_ms"] = out["categories"]["paper_state"]["median_ms"]
     out["solver"] = state.solver
     if processes > 0:
@@ -172,6 +198,12 @@ def format_bench(result: dict[str, Any]) -> str:
         lines.append(f"  {name:<26}{c['n']:>4}{c['median_ms']:>9.1f}{c['p10_ms']:>8.1f}"
                      f"{c['p90_ms']:>8.1f}{c['max_ms']:>8.1f}{c['cpu_median_ms']:>8.1f}"
                      f"  {statuses}")
+    rebuilt = result["categories"].get("rebuilt_each_time")
+    if rebuilt:
+        paper = result["categories"]["paper_state"]["median_ms"]
+        lines.append(f"published state gains: {paper:.1f} ms median, "
+                     f"{rebuilt['median_ms'] / paper:.1f} times faster than building and compiling "
+                     f"the cvxpy problem anew for Clarabel ({rebuilt['median_ms']:.0f} ms)")
     tp = result.get("throughput_paper_state")
     if tp:
         lines.append(f"throughput, {tp['processes']} worker processes, published state gains: "

@@ -352,7 +352,11 @@ def test_cli_bench_writes_median_ms(tmp_path, capsys):
     assert data["categories"]["paper_state"]["statuses"] == {"optimal": 3}
     assert data["categories"]["unstable"]["statuses"] == {"prescreened_unstable": 3}
     assert data["categories"]["stable_not_certified"]["statuses"] == {"infeasible": 3}
-    assert "target median <= 20 ms" in capsys.readouterr().out
+    # The baselines of the same run: Clarabel on the compiled problem, a rebuild per evaluation.
+    assert data["categories"]["clarabel_reused"]["statuses"] == {"optimal": 3}
+    assert data["categories"]["rebuilt_each_time"]["statuses"] == {"optimal": 3}
+    printed = capsys.readouterr().out
+    assert "target median <= 20 ms" in printed and "times faster than building" in printed
     assert main(["bench", "--repeats", "0"]) == 2
 
 
