@@ -202,6 +202,27 @@ def unknown_keys(where: str, keys: set[str], known: set[str]) -> None:
         raise InputError(f"{where}: unknown key {key!r}{hint}")
 
 
+def read_header(text: str, source: str, top_keys: set[str], *, foreign_table: str,
+                foreign: str) -> tuple[dict, str]:
+    """The parsed file and its name, for any vehicle file: TOML, no unknown top-level key,
+    `name` and `source` present; a file with `foreign_table` (the other kind of vehicle) is
+    InputError(`foreign`)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{source} is not TOML: {exc}") from None
+    if foreign_table in data:
+        raise InputError(foreign)
+    unknown_keys(source, set(data), top_keys)
+    for key in ("name", "source"):
+        if key not in data:
+            raise InputError(f"{source}: missing key {key!r}")
+    name = files.string(data["name"], f"{source}: name")
+    if not name.strip():
+        raise InputError(f"{source}: name must not be empty")
+    return data, name
+
+
 def read_table(data: dict, key: str, where: str, *, required: bool) -> dict:
     """The table `key` of a parsed file ({} when optional and absent), or InputError."""
     if key not in data:
@@ -224,20 +245,9 @@ def boolean(value: Any, where: str) -> bool:
 def vehicle_from_toml(text: str, *, source: str) -> Vehicle:
     """A `Vehicle` from the text of a vehicle file; InputError naming `source`, the table and
     the key for anything wrong."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{source} is not TOML: {exc}") from None
-    if WHOLE_CAR_TABLE in data:
-        raise InputError(f"{source} is a whole car ([{WHOLE_CAR_TABLE}]): this command takes a "
-                         f"quarter car (validate bump and validate random take a whole car)")
-    unknown_keys(source, set(data), _TOP)
-    for key in ("name", "source"):
-        if key not in data:
-            raise InputError(f"{source}: missing key {key!r}")
-    name = files.string(data["name"], f"{source}: name")
-    if not name.strip():
-        raise InputError(f"{source}: name must not be empty")
+    data, name = read_header(text, source, _TOP, foreign_table=WHOLE_CAR_TABLE, foreign=(
+        f"{source} is a whole car ([{WHOLE_CAR_TABLE}]): this command takes a quarter car "
+        f"(validate bump and validate random take a whole car)"))
     where = f"{source} [quarter_car]"
     qc = read_table(data, "quarter_car", source, required=True)
     car_keys = {f.name for f in fields(QuarterCar)}

@@ -91,6 +91,7 @@ from designer.vehicle import (
     Vehicle,
     preset_names,
     read_extras,
+    read_header,
     read_table,
     unknown_keys,
 )
@@ -650,20 +651,9 @@ def is_whole_car(data: dict) -> bool:
 def whole_car_from_toml(text: str, *, source: str) -> WholeCar:
     """A `WholeCar` from the text of a whole-car file; InputError naming `source`, the table
     and the key for anything wrong."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{source} is not TOML: {exc}") from None
-    if "quarter_car" in data:
-        raise InputError(f"{source}: a [quarter_car] file, not a whole car (read it with "
-                         f"designer.vehicle.load_vehicle)")
-    _unknown(source, set(data), _TOP)
-    for key in ("name", "source"):
-        if key not in data:
-            raise InputError(f"{source}: missing key {key!r}")
-    name = files.string(data["name"], f"{source}: name")
-    if not name.strip():
-        raise InputError(f"{source}: name must not be empty")
+    data, name = read_header(text, source, _TOP, foreign_table="quarter_car", foreign=(
+        f"{source}: a [quarter_car] file, not a whole car (read it with "
+        f"designer.vehicle.load_vehicle)"))
     where = f"{source} [whole_car]"
     body = read_table(data, "whole_car", source, required=True)
     kind = files.string(body.get("kind"), f"{where} kind") if "kind" in body else None

@@ -458,7 +458,7 @@ def _loop_markdown(mujoco, linear, frozen_time, s) -> list[str]:
     return lines + [""]
 
 
-def _write(path: str | os.PathLike, blueprint: rrb.Blueprint, log) -> Path:
+def write_recording(path: str | os.PathLike, blueprint: rrb.Blueprint, log) -> Path:
     """Build a recording in memory with `log(rec)`, then write it atomically to `path`."""
     rec = rr.RecordingStream(APPLICATION_ID, send_properties=False)
     stream = rec.binary_stream()
@@ -500,7 +500,7 @@ def write_bump_recording(result: BumpResult, path: str | os.PathLike, *,
         if first is not None:
             _series(rec, "/road/z_r", first.time_s, first.road_m)
 
-    return _write(path, blueprint, log)
+    return write_recording(path, blueprint, log)
 
 
 def _random_scenario_markdown(result: RandomResult, versions: dict[str, str]) -> str:
@@ -612,7 +612,7 @@ def write_random_recording(result: RandomResult, path: str | os.PathLike, *,
             first = next(iter(result.trajectories.values()))
             _series(rec, "/road/z_r", first.time_s, first.road_m)
 
-    return _write(path, blueprint, log)
+    return write_recording(path, blueprint, log)
 
 
 # -- reading a recording back (tests, and users who post-process without the viewer) ------------

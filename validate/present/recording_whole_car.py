@@ -25,14 +25,13 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from suite import files
 from validate.present.recording import (
-    APPLICATION_ID,
     BODY_FRAME_RATE_HZ,
     MODEL_STYLE,
     QUANTITY_TITLES,
     SERIES_RATE_HZ,
     symmetric_range,
+    write_recording,
 )
 from validate.present.whole_car import bump_table, random_table
 from validate.scenarios.whole_car import WholeCarBumpResult, WholeCarRandomResult
@@ -196,16 +195,6 @@ def _blueprint(controllers: list[str], corners: tuple[str, ...],
                          collapse_panels=True)
 
 
-def _write(path: str | os.PathLike, blueprint: rrb.Blueprint, log) -> Path:
-    rec = rr.RecordingStream(APPLICATION_ID, send_properties=False)
-    stream = rec.binary_stream()
-    rec.send_blueprint(blueprint, make_active=True, make_default=True)
-    log(rec)
-    data = stream.read(flush=True)
-    rec.disconnect()
-    return files.write_bytes(path, data)
-
-
 def _scenario_markdown(title: str, lines: list[str], versions: dict[str, str]) -> str:
     return "\n".join([f"# {title}", "", *lines, "", "## Versions", "",
                       ", ".join(f"{k} {v}" for k, v in versions.items())])
@@ -257,7 +246,7 @@ def write_whole_car_bump_recording(result: WholeCarBumpResult, path: str | os.Pa
                 _car(rec, f"/world/{c}", shown, loaded, speed_m_per_s=road.speed_m_per_s,
                      lane_y_m=lanes[c], label=c)
 
-    return _write(path, blueprint, log)
+    return write_recording(path, blueprint, log)
 
 
 def write_whole_car_random_recording(result: WholeCarRandomResult, path: str | os.PathLike, *,
@@ -296,4 +285,4 @@ def write_whole_car_random_recording(result: WholeCarRandomResult, path: str | o
                 _car(rec, f"/world/{c}", shown, loaded, speed_m_per_s=s.speed_m_per_s,
                      lane_y_m=lanes[c], label=c)
 
-    return _write(path, blueprint, log)
+    return write_recording(path, blueprint, log)

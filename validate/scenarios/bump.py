@@ -31,6 +31,7 @@ from validate.analysis.events import Events, find_events
 from validate.analysis.paper_tables import QUANTITIES, paper_peaks
 from validate.errors import DivergedError
 from validate.scenarios.loop_report import (
+    BeyondThePaperLoop,
     FrozenTimeCheck,
     LoopReport,
     check_extensions,
@@ -46,7 +47,6 @@ from validate.sim.controllers import ControlLaw, Controller
 from validate.sim.delay import DelayProfile
 from validate.sim.estimation import KnownMass, MassEstimator
 from validate.sim.load import LoadEvent
-from validate.sim.loop import is_extended
 from validate.sim.roads import Bump, sample
 from validate.sim.rollout import delay_steps, rollout_linear, rollout_mujoco
 from validate.sim.trajectory import Trajectory
@@ -57,7 +57,7 @@ SETTLE_AFTER_BUMP_S = 2.2
 
 
 @dataclass(frozen=True)
-class BumpScenario:
+class BumpScenario(BeyondThePaperLoop):
     """car is the true car that both models simulate; the controllers schedule K(alpha) on
     estimated_mass_kg (the true sprung mass when None). effects are MuJoCo-only physics.
 
@@ -92,11 +92,6 @@ class BumpScenario:
                          initial_mass_kg=self.car.sprung_mass_kg, n_steps=steps)
 
     @property
-    def extended(self) -> bool:
-        """Whether a delay profile, an estimator or load events are asked for."""
-        return is_extended(self.delay_profile, self.mass_estimator, self.load_events)
-
-    @property
     def outside_certificate(self) -> str | None:
         """Why this run is outside the paper's certificate, or None (module docstring)."""
         return outside_certificate(delay_profile=self.delay_profile,
@@ -104,16 +99,6 @@ class BumpScenario:
                                    load_events=self.load_events,
                                    estimated_mass_kg=self.estimated_mass_kg,
                                    true_mass_kg=self.car.sprung_mass_kg)
-
-    def extensions_json(self) -> dict:
-        """The three optional fields in the JSON convention (None / [] when absent) and the
-        outside-certificate label."""
-        return {"delay_profile": None if self.delay_profile is None
-                else self.delay_profile.to_json_dict(),
-                "mass_estimator": None if self.mass_estimator is None
-                else self.mass_estimator.to_json_dict(),
-                "load_events": [e.to_json_dict() for e in self.load_events],
-                "outside_certificate": self.outside_certificate}
 
     @property
     def scheduling_mass_kg(self) -> float:

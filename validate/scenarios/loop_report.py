@@ -37,7 +37,7 @@ from validate.sim.controllers import Controller
 from validate.sim.delay import DelayProfile, whole_steps
 from validate.sim.estimation import MassEstimator
 from validate.sim.load import LoadEvent, mass_schedule
-from validate.sim.loop import LoopRecord
+from validate.sim.loop import LoopRecord, is_extended
 from validate.sim.trajectory import Trajectory
 
 # An estimate has converged once it enters and stays within this fraction of the true mass
@@ -274,6 +274,35 @@ def _check(spec, car: QuarterCar, true_mass_kg: float, scheduling_mass_kg: float
     loop = delayed_loop(spec, car.with_sprung_mass(true_mass_kg), scheduling_mass_kg)
     return FrozenTimeCheck(true_mass_kg, scheduling_mass_kg, delay_margin_s(loop.A, loop.A_d),
                            max_delay_s, spectral_abscissa(loop.A, loop.A_d, max_delay_s))
+
+
+class BeyondThePaperLoop:
+    """What a scenario with the options beyond the paper's loop (a delay profile, an online
+    mass estimator, load events) derives from them; the scenario's dataclass holds the three
+    fields and defines `outside_certificate`."""
+
+    delay_profile: DelayProfile | None
+    mass_estimator: MassEstimator | None
+    load_events: tuple[LoadEvent, ...]
+
+    @property
+    def extended(self) -> bool:
+        """Whether a delay profile, an estimator or load events are asked for."""
+        return is_extended(self.delay_profile, self.mass_estimator, self.load_events)
+
+    @property
+    def outside_certificate(self) -> str | None:
+        raise NotImplementedError
+
+    def extensions_json(self) -> dict:
+        """The three optional fields in the JSON convention (None / [] when absent) and the
+        outside-certificate label."""
+        return {"delay_profile": None if self.delay_profile is None
+                else self.delay_profile.to_json_dict(),
+                "mass_estimator": None if self.mass_estimator is None
+                else self.mass_estimator.to_json_dict(),
+                "load_events": [e.to_json_dict() for e in self.load_events],
+                "outside_certificate": self.outside_certificate}
 
 
 def outside_certificate(*, delay_profile: DelayProfile | None, mass_estimator: MassEstimator | None,

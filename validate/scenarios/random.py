@@ -61,6 +61,7 @@ from suite.cluster import TaskRunner, run_tasks
 from validate.analysis.events import Events, find_events
 from validate.errors import ScenarioError
 from validate.scenarios.loop_report import (
+    BeyondThePaperLoop,
     FrozenTimeCheck,
     LoopReport,
     check_extensions,
@@ -77,7 +78,7 @@ from validate.sim.defaults import RANDOM_N_ROADS, RANDOM_TIMESTEP_S
 from validate.sim.delay import DelayProfile
 from validate.sim.estimation import MassEstimator
 from validate.sim.load import LoadEvent
-from validate.sim.loop import LoopRecord, is_extended
+from validate.sim.loop import LoopRecord
 from validate.sim.roads import RandomRoad, kmh_to_m_per_s, sample
 from validate.sim.rollout import delay_steps
 from validate.sim.trajectory import Trajectory
@@ -92,8 +93,17 @@ RMS_QUANTITIES = ("sprung_accel_m_per_s2", "suspension_deflection_m", "tyre_defl
                   "tyre_load_ratio")
 
 
+def check_roads(n_roads: int, keep_road: int | None) -> None:
+    """ScenarioError unless n_roads is an integer > 0 and keep_road (the road whose series are
+    kept, or None) one of them."""
+    if not (isinstance(n_roads, int) and n_roads > 0):
+        raise ScenarioError(f"n_roads must be an integer > 0, got {n_roads!r}")
+    if keep_road is not None and not 0 <= keep_road < n_roads:
+        raise ScenarioError(f"keep_road must be in [0, {n_roads}), got {keep_road!r}")
+
+
 @dataclass(frozen=True)
-class RandomScenario:
+class RandomScenario(BeyondThePaperLoop):
     """Every (controller, sprung mass, delay) on `n_roads` seeded roads, both models.
 
     The passive suspension has no actuator, so it runs once per mass (delay 0) and is the
@@ -128,10 +138,7 @@ class RandomScenario:
     batch_threads: int = 0
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.n_roads, int) and self.n_roads > 0):
-            raise ScenarioError(f"n_roads must be an integer > 0, got {self.n_roads!r}")
-        if self.keep_road is not None and not 0 <= self.keep_road < self.n_roads:
-            raise ScenarioError(f"keep_road must be in [0, {self.n_roads}), got {self.keep_road!r}")
+        check_roads(self.n_roads, self.keep_road)
         check_timestep(self.timestep_s)
         for d in (*self.delays_s, *self.psd_delays_s):
             delay_steps(d, self.timestep_s)  # raises on a delay that is not whole steps
@@ -157,27 +164,12 @@ class RandomScenario:
                                  n_steps=window_steps)
 
     @property
-    def extended(self) -> bool:
-        """Whether a delay profile, an estimator or load events are asked for."""
-        return is_extended(self.delay_profile, self.mass_estimator, self.load_events)
-
-    @property
     def outside_certificate(self) -> str | None:
         """Why these runs are outside the paper's certificate, or None."""
         return outside_certificate(
             delay_profile=self.delay_profile, mass_estimator=self.mass_estimator,
             load_events=self.load_events, estimated_mass_kg=self.estimated_mass_kg,
             true_mass_kg=self.sprung_masses_kg)
-
-    def extensions_json(self) -> dict:
-        """The three optional fields in the JSON convention (None / [] when absent) and the
-        outside-certificate label."""
-        return {"delay_profile": None if self.delay_profile is None
-                else self.delay_profile.to_json_dict(),
-                "mass_estimator": None if self.mass_estimator is None
-                else self.mass_estimator.to_json_dict(),
-                "load_events": [e.to_json_dict() for e in self.load_events],
-                "outside_certificate": self.outside_certificate}
 
     def load_events_at(self, lead_in_s: float) -> tuple[LoadEvent, ...]:
         """The load events on a run with this lead-in: their times shifted by it [s]."""

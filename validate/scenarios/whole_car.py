@@ -42,7 +42,12 @@ from validate.analysis.events import Events, find_events
 from validate.analysis.paper_tables import QUANTITIES
 from validate.errors import DivergedError, ScenarioError
 from validate.scenarios.bump import SETTLE_AFTER_BUMP_S
-from validate.scenarios.random import ACTIVE_LEAD_IN_S, PASSIVE_LEAD_IN_S, RMS_QUANTITIES
+from validate.scenarios.random import (
+    ACTIVE_LEAD_IN_S,
+    PASSIVE_LEAD_IN_S,
+    RMS_QUANTITIES,
+    check_roads,
+)
 from validate.sim import budget
 from validate.sim.batch import DEFAULT_CHUNK_SIMS, rollout_linear_batch, rollout_mujoco_batch
 from validate.sim.controllers import ControlLaw, Controller
@@ -119,8 +124,26 @@ def _ratios(whole: dict[str, float], quarter: dict[str, float], *, flat: bool = 
 # -- bump -------------------------------------------------------------------------------------
 
 
+class _ScheduledCorners:
+    """What a whole-car scenario derives from its car, load case and `extrapolate`: each
+    corner's controller schedule and the warnings of corners outside their design range."""
+
+    car: WholeCar
+    load_case: LoadCase
+    extrapolate: bool
+
+    @property
+    def schedule(self) -> tuple[CornerSchedule, ...]:
+        return self.car.schedule(self.load_case, extrapolate=self.extrapolate)
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """One line per corner outside its design range."""
+        return tuple(w for w in (s.warning() for s in self.schedule) if w)
+
+
 @dataclass(frozen=True)
-class WholeCarBumpScenario:
+class WholeCarBumpScenario(_ScheduledCorners):
     """`car` carrying `load_case` over `road` (a two-track bump or pothole; its speed is the
     car's) at `timestep_s`, every controller at every corner with the actuator delay
     `delay_s`. effects: MuJoCo-only physics at every corner (and on the quarter cars it is
@@ -159,14 +182,6 @@ class WholeCarBumpScenario:
         return (self.road.start_m + self.car.wheelbase_m) / v + self.road.duration_s + \
             SETTLE_AFTER_BUMP_S
 
-    @property
-    def schedule(self) -> tuple[CornerSchedule, ...]:
-        return self.car.schedule(self.load_case, extrapolate=self.extrapolate)
-
-    @property
-    def warnings(self) -> tuple[str, ...]:
-        """One line per corner outside its design range."""
-        return tuple(w for w in (s.warning() for s in self.schedule) if w)
 
 
 @dataclass(frozen=True)
@@ -428,7 +443,7 @@ def run_whole_car_bump(scenario: WholeCarBumpScenario, *,
 
 
 @dataclass(frozen=True)
-class WholeCarRandomScenario:
+class WholeCarRandomScenario(_ScheduledCorners):
     """`car` carrying `load_case` on `n_roads` seeded two-track roads of eqs. (44)-(45)
     (class `road_class`, left/right `coherence`, validate.sim.two_track), every controller at
     every corner with delay `delay_s`, both models. The passive suspension always runs (it is
@@ -453,10 +468,7 @@ class WholeCarRandomScenario:
     compare_quarter_car: bool = True
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.n_roads, int) and self.n_roads > 0):
-            raise ScenarioError(f"n_roads must be an integer > 0, got {self.n_roads!r}")
-        if self.keep_road is not None and not 0 <= self.keep_road < self.n_roads:
-            raise ScenarioError(f"keep_road must be in [0, {self.n_roads}), got {self.keep_road!r}")
+        check_roads(self.n_roads, self.keep_road)
         check_timestep(self.timestep_s)
         delay_steps(self.delay_s, self.timestep_s)
         self.car.loaded(self.load_case)
@@ -501,13 +513,6 @@ class WholeCarRandomScenario:
         base = PASSIVE_LEAD_IN_S if controller.is_passive else ACTIVE_LEAD_IN_S
         return (ramp + self.car.wheelbase_m) / self.speed_m_per_s + base
 
-    @property
-    def schedule(self) -> tuple[CornerSchedule, ...]:
-        return self.car.schedule(self.load_case, extrapolate=self.extrapolate)
-
-    @property
-    def warnings(self) -> tuple[str, ...]:
-        return tuple(w for w in (s.warning() for s in self.schedule) if w)
 
 
 @dataclass(frozen=True)

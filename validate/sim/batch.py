@@ -194,10 +194,7 @@ def rollout_linear_batch(cars: Sequence[QuarterCar], control: np.ndarray | Contr
         applied[:, k] = _delayed(commanded, k, d, rows)
         if k == n:
             break
-        x[:, k + 1] = (np.einsum("ij,ijl->il", xk, AdT) + B1d * w[:, k, None]
-                       + B2d * applied[:, k, None])
-        if k % DIVERGENCE_CHECK_EVERY_STEPS == 0:
-            _mark(diverged, _deflection_failures(x[:, k + 1]), _deflection_message("linear", k * dt))
+        _linear_advance(x, k, AdT, B1d, B2d, w[:, k], applied[:, k], diverged, dt)
     _mark(diverged, _deflection_failures(x), _deflection_message("linear", n * dt))
     accel = np.einsum("ikj,ij->ik", x, C1) + D12[:, None] * applied
     return BatchTrajectories("linear", np.arange(n + 1) * dt, x, accel, applied, commanded, z,
@@ -292,6 +289,16 @@ def _advance(batch: Batch, qc: QuarterCarModel, sensordata: np.ndarray, k: int, 
     if k % DIVERGENCE_CHECK_EVERY_STEPS == 0:
         _check_batch(batch, x[:, k], diverged, k * dt)
     return True
+
+
+def _linear_advance(x: np.ndarray, k: int, AdT: np.ndarray, B1d: np.ndarray, B2d: np.ndarray,
+                    w_k: np.ndarray, applied_k: np.ndarray, diverged: list[str | None],
+                    dt: float) -> None:
+    """x_{k+1} = Ad x_k + B1d w_k + B2d u_{k-d} for every simulation (AdT: Ad transposed per
+    simulation), and the periodic divergence check."""
+    x[:, k + 1] = np.einsum("ij,ijl->il", x[:, k], AdT) + B1d * w_k[:, None] + B2d * applied_k[:, None]
+    if k % DIVERGENCE_CHECK_EVERY_STEPS == 0:
+        _mark(diverged, _deflection_failures(x[:, k + 1]), _deflection_message("linear", k * dt))
 
 
 def _without_idle_stages(model: mujoco.MjModel) -> mujoco.MjModel:
@@ -397,10 +404,7 @@ def _linear_loop(cars, law: ControlLaw, d: np.ndarray, z: np.ndarray, w: np.ndar
         applied[:, k] = np.where(ik >= 0, commanded[rows, np.maximum(ik, 0)], 0.0)
         if k == n:
             break
-        x[:, k + 1] = (np.einsum("ij,ijl->il", xk, AdT) + B1d * w[:, k, None]
-                       + B2d * applied[:, k, None])
-        if k % DIVERGENCE_CHECK_EVERY_STEPS == 0:
-            _mark(diverged, _deflection_failures(x[:, k + 1]), _deflection_message("linear", k * dt))
+        _linear_advance(x, k, AdT, B1d, B2d, w[:, k], applied[:, k], diverged, dt)
     _mark(diverged, _deflection_failures(x), _deflection_message("linear", n * dt))
     if not events:
         accel = np.einsum("ikj,ij->ik", x, C1) + D12[:, None] * applied

@@ -113,14 +113,52 @@ def _require_side(side: str) -> None:
 
 def _cosine_event(distance_m: np.ndarray, height_m: float, length_m: float,
                   start_m: float) -> np.ndarray:
-    """height/2 (1 - cos(2 pi (x - start) / length)) on [start, start + length], else 0."""
+    """height/2 (1 - cos(2 pi (x - start) / length)) on [start, start + length], else 0
+    (a negative height: a dip)."""
     x = np.asarray(distance_m, dtype=float) - start_m
     z = 0.5 * height_m * (1.0 - np.cos(2.0 * np.pi * x / length_m))
     return np.where((x >= 0.0) & (x <= length_m), z, 0.0)
 
 
+class _CosineEventOnTracks:
+    """What a bump and a pothole share: a cosine event of `_amplitude_m` (signed) and
+    `length_m` under the track(s) named by `side`, starting `start_m` ahead of the front
+    wheels, driven at `speed_m_per_s`."""
+
+    length_m: float
+    speed_m_per_s: float
+    side: str
+    start_m: float
+
+    def _check_side_and_start(self) -> None:
+        _require_side(self.side)
+        if not (math.isfinite(self.start_m) and self.start_m >= 0):
+            raise RoadError(f"start_m must be finite and >= 0, got {self.start_m!r}")
+
+    @property
+    def _amplitude_m(self) -> float:
+        raise NotImplementedError
+
+    @property
+    def duration_s(self) -> float:
+        """How long one wheel takes to cross the event, l / v0 [s]."""
+        return self.length_m / self.speed_m_per_s
+
+    def _track(self, distance_m: np.ndarray, on: bool) -> np.ndarray:
+        z = _cosine_event(distance_m, self._amplitude_m, self.length_m, self.start_m)
+        return z if on else np.zeros_like(z)
+
+    def left_m(self, distance_m: np.ndarray) -> np.ndarray:
+        """The left track's height [m] at distances x [m]."""
+        return self._track(distance_m, self.side in ("left", "both"))
+
+    def right_m(self, distance_m: np.ndarray) -> np.ndarray:
+        """The right track's height [m] at distances x [m]."""
+        return self._track(distance_m, self.side in ("right", "both"))
+
+
 @dataclass(frozen=True)
-class TwoTrackBump:
+class TwoTrackBump(_CosineEventOnTracks):
     """Eq. (43) in distance on one track or both: height a [m], length l [m], driven at v0
     [m/s], starting `start_m` ahead of the front wheels. side "both" is the quarter car's bump
     under every wheel (in phase left/right)."""
@@ -134,34 +172,19 @@ class TwoTrackBump:
     def __post_init__(self) -> None:
         _require(bump_height_m=self.height_m, bump_length_m=self.length_m,
                  speed_m_per_s=self.speed_m_per_s)
-        _require_side(self.side)
-        if not (math.isfinite(self.start_m) and self.start_m >= 0):
-            raise RoadError(f"start_m must be finite and >= 0, got {self.start_m!r}")
+        self._check_side_and_start()
 
     @property
     def name(self) -> str:
         return f"bump-{self.side}"
 
     @property
-    def duration_s(self) -> float:
-        """How long one wheel is on the bump, l / v0 [s]."""
-        return self.length_m / self.speed_m_per_s
-
-    def _track(self, distance_m: np.ndarray, on: bool) -> np.ndarray:
-        z = _cosine_event(distance_m, self.height_m, self.length_m, self.start_m)
-        return z if on else np.zeros_like(z)
-
-    def left_m(self, distance_m: np.ndarray) -> np.ndarray:
-        """The left track's height [m] at distances x [m]."""
-        return self._track(distance_m, self.side in ("left", "both"))
-
-    def right_m(self, distance_m: np.ndarray) -> np.ndarray:
-        """The right track's height [m] at distances x [m]."""
-        return self._track(distance_m, self.side in ("right", "both"))
+    def _amplitude_m(self) -> float:
+        return self.height_m
 
 
 @dataclass(frozen=True)
-class Pothole:
+class Pothole(_CosineEventOnTracks):
     """A cosine dip of depth d [m] and length l [m] on one track or both, driven at v0 [m/s],
     starting `start_m` ahead of the front wheels."""
 
@@ -174,30 +197,15 @@ class Pothole:
     def __post_init__(self) -> None:
         _require(pothole_depth_m=self.depth_m, pothole_length_m=self.length_m,
                  speed_m_per_s=self.speed_m_per_s)
-        _require_side(self.side)
-        if not (math.isfinite(self.start_m) and self.start_m >= 0):
-            raise RoadError(f"start_m must be finite and >= 0, got {self.start_m!r}")
+        self._check_side_and_start()
 
     @property
     def name(self) -> str:
         return f"pothole-{self.side}"
 
     @property
-    def duration_s(self) -> float:
-        """How long one wheel is in the pothole, l / v0 [s]."""
-        return self.length_m / self.speed_m_per_s
-
-    def _track(self, distance_m: np.ndarray, on: bool) -> np.ndarray:
-        z = -_cosine_event(distance_m, self.depth_m, self.length_m, self.start_m)
-        return z if on else np.zeros_like(z)
-
-    def left_m(self, distance_m: np.ndarray) -> np.ndarray:
-        """The left track's height [m] at distances x [m]."""
-        return self._track(distance_m, self.side in ("left", "both"))
-
-    def right_m(self, distance_m: np.ndarray) -> np.ndarray:
-        """The right track's height [m] at distances x [m]."""
-        return self._track(distance_m, self.side in ("right", "both"))
+    def _amplitude_m(self) -> float:
+        return -self.depth_m
 
 
 # -- coherence -------------------------------------------------------------------------------
