@@ -40,7 +40,11 @@ def screenshot(recording: Path, out: Path, *, size: str = "1600x1000") -> Path:
     if not rerun.exists():
         rerun = Path(shutil.which("rerun") or "rerun")
     display = _free_display()
-    server = subprocess.Popen([xvfb, f":{display}", "-screen", "0", f"{size}x24"],
+    # X puts the pointer at the screen's centre; a screen twice the window's size (the window
+    # opens at its top left) keeps it off the window, so no hover tooltip is captured.
+    width, height = (int(v) for v in size.split("x"))
+    server = subprocess.Popen([xvfb, f":{display}", "-screen", "0",
+                               f"{2 * width + 2}x{2 * height + 2}x24"],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         time.sleep(1.0)

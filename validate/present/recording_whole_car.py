@@ -40,6 +40,14 @@ from validate.sim.whole_car import WholeCarTrajectory
 
 QUARTER_CAR_STYLE = ((120, 220, 120), 1.5, "quarter car (linear)")
 # Body panels: (title, unit, SI size of the unit).
+# Panel titles in a grid of four corners must stay short: corners abbreviated, the quantity
+# in its short name (the scenario text spells both out).
+CORNER_LABELS = {"front_left": "FL", "front_right": "FR", "rear_left": "RL", "rear_right": "RR",
+                 "front": "front", "rear": "rear"}
+CORNER_QUANTITY_TITLES = {"sprung_accel_m_per_s2": "accel", "suspension_deflection_m": "x1 susp.",
+                          "tyre_deflection_m": "x2 tyre", "actuator_force_n": "force u"}
+PANEL_KEY = ("- panels: FL/FR/RL/RR front left/right, rear left/right; x1 susp. the suspension "
+             "deflection, x2 tyre the tyre deflection, u the actuator force")
 BODY_TITLES = {"pitch_rad": ("pitch", "mrad", 1e-3), "roll_rad": ("roll", "mrad", 1e-3),
                "heave_m": ("heave", "mm", 1e-3), "seat_accel_m_per_s2": ("seat accel", "m/s²", 1.0)}
 # Drawn sizes [m] and the lateral spacing of the controllers' lanes; colours that read on the
@@ -158,11 +166,12 @@ def _extent(trajs, values_of) -> float:
 
 def _controller_tab(c: str, corners: tuple[str, ...], trajs: list) -> rrb.Vertical:
     views = []
-    for q, (title, unit, si) in QUANTITY_TITLES.items():
+    for q, (_, unit, si) in QUANTITY_TITLES.items():
         for i, corner in enumerate(corners):
             extent = _extent(trajs, lambda t, q=q, i=i: t.corner(t.corners[i]).quantities()[q]) / si
             views.append(rrb.TimeSeriesView(
-                origin=f"/{c}/{corner}/{q}", name=f"{corner} {title} [{unit}]",
+                origin=f"/{c}/{corner}/{q}",
+                name=f"{CORNER_LABELS[corner]} {CORNER_QUANTITY_TITLES[q]} [{unit}]",
                 axis_y=rrb.ScalarAxis(range=symmetric_range(extent), zoom_lock=False),
                 plot_legend=rrb.PlotLegend(visible=False)))
     body = []
@@ -171,7 +180,7 @@ def _controller_tab(c: str, corners: tuple[str, ...], trajs: list) -> rrb.Vertic
                                                 "heave_m": t.heave_m,
                                                 "seat_accel_m_per_s2": t.seat_accel_m_per_s2}[q]) / si
         body.append(rrb.TimeSeriesView(
-            origin=f"/{c}/body/{q}", name=f"body {title} [{unit}]",
+            origin=f"/{c}/body/{q}", name=f"{title} [{unit}]",
             axis_y=rrb.ScalarAxis(range=symmetric_range(extent), zoom_lock=False),
             plot_legend=rrb.PlotLegend(corner="RightTop")))
     return rrb.Vertical(rrb.Grid(*views, grid_columns=len(corners)), rrb.Horizontal(*body),
@@ -181,10 +190,14 @@ def _controller_tab(c: str, corners: tuple[str, ...], trajs: list) -> rrb.Vertic
 def _blueprint(controllers: list[str], corners: tuple[str, ...],
                trajs: dict[str, list]) -> rrb.Blueprint:
     n = len(controllers)
-    # The eye follows the first controller's car from behind and to its right, every lane in view.
-    eye = rrb.EyeControls3D(position=[-4.5, -4.0 - 0.8 * n, 2.2], look_target=[0.5, 1.0 * n, 0.3],
+    # The eye follows the middle lane's car from behind and above (lanes about 3 m apart):
+    # the lanes side by side, every car in view and its label clear.
+    middle_lane_m = 1.5 * (n - 1)
+    eye = rrb.EyeControls3D(position=[-5.5, middle_lane_m, 3.0],
+                            look_target=[1.5, middle_lane_m, 0.0],
                             eye_up=[0.0, 0.0, 1.0],
-                            tracking_entity=f"/world/{controllers[0]}/body" if controllers else None)
+                            tracking_entity=f"/world/{controllers[n // 2]}/body" if controllers
+                            else None)
     side = rrb.Vertical(rrb.Spatial3DView(origin="/world", name="whole car (MuJoCo) on the road",
                                           eye_controls=eye),
                         rrb.TextDocumentView(origin="/results", name="results"),
@@ -227,6 +240,7 @@ def write_whole_car_bump_recording(result: WholeCarBumpResult, path: str | os.Pa
         f"- tau = {s.delay_s * 1e3:g} ms, dt = {s.timestep_s:g} s, struts {s.suspension}, "
         f"effects: {s.effects.describe()}",
         "- plots: MuJoCo wide, linear thin inside it, the corner's quarter car (linear) green",
+        PANEL_KEY,
         *[f"- WARNING {w}" for w in s.warnings]], versions)
 
     def log(rec: rr.RecordingStream) -> None:
@@ -268,6 +282,7 @@ def write_whole_car_random_recording(result: WholeCarRandomResult, path: str | o
         f"- tau = {s.delay_s * 1e3:g} ms, dt = {s.timestep_s:g} s, struts {s.suspension}, "
         f"effects: {s.effects.describe()}",
         "- plots: MuJoCo wide, linear thin inside it",
+        PANEL_KEY,
         *[f"- WARNING {w}" for w in s.warnings]], versions)
 
     def log(rec: rr.RecordingStream) -> None:
