@@ -5,7 +5,7 @@ Prints microseconds per simulated step (wall time / (simulations x steps)) for
   1. a bare Python loop of mujoco.mj_step on the quarter-car (RK4, dt = 1e-3 s);
   2. validate.sim.rollout.rollout_mujoco (forward + step + Python delay line per step);
   3. mujoco.batch.Batch: step only, and forward + step (with and without the idle collision
-     and constraint stages);
+     and constraint stages), and step with them off, which is what the rollouts step;
   4. validate.sim.batch.rollout_mujoco_batch (the whole closed loop the report runs);
   5. validate.sim.batch.rollout_linear_batch, for scale.
 The machine's load average is printed too: on 2 cores another busy process halves the batch.
@@ -84,7 +84,11 @@ def main() -> int:
     for _ in range(steps):
         batch.forward()
         batch.step()
-    _show("  same, idle stages off:", start, nsim, steps, "(what rollout_mujoco_batch runs)")
+    _show("  same, idle stages off:", start, nsim, steps, "(the rollouts before they read sensors)")
+    start = time.perf_counter()
+    for _ in range(steps):
+        batch.step()
+    _show("Batch.step, idle stages off:", start, nsim, steps, "(what rollout_mujoco_batch steps)")
 
     Fs = np.tile(F, (nsim, 1))
     start = time.perf_counter()

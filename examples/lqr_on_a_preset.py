@@ -4,7 +4,8 @@ skyhook reference, and written to an lti controller file.
 
     python examples/lqr_on_a_preset.py [OUT_DIR]
 
-CI runs it (tests/test_examples.py); it takes about half a minute.
+CI runs it (tests/test_compare.py::test_the_example_runs_and_writes_its_controller); it
+takes about half a minute.
 """
 
 import sys

@@ -1,6 +1,6 @@
 <!--
   Quarter-car of paper Fig. 1 / eq. (1): topology, names and looks only.
-  Every number marked PLACEHOLDER is overwritten by validate/mjcf_builder.py from
+  Every number marked PLACEHOLDER is overwritten by mjcf/quarter_car.py (beside this file) from
   designer.parameters.QuarterCar (Table 1) for each run; see mjcf/README.md.
 -->
 <mujoco model="quarter_car">
