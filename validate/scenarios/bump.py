@@ -18,7 +18,7 @@ the starting mass: what estimation costs (`BumpResult.relative_to_references`).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -26,6 +26,7 @@ import numpy as np
 from designer.parameters import PAPER_CAR, QuarterCar
 from designer.vehicle import PAPER_VEHICLE_NAME
 from mjcf.quarter_car import Effects, build_model, check_timestep
+from suite.cluster import TaskRunner, run_tasks
 from validate.analysis.compare import Comparison, compare
 from validate.analysis.events import Events, find_events
 from validate.analysis.paper_tables import QUANTITIES, paper_peaks
@@ -42,7 +43,7 @@ from validate.scenarios.loop_report import (
     outside_certificate,
 )
 from validate.sim import budget
-from validate.sim.batch import rollout_mujoco_batch
+from validate.sim.batch import rollout_linear_batch, rollout_mujoco_batch
 from validate.sim.controllers import ControlLaw, Controller
 from validate.sim.delay import DelayProfile
 from validate.sim.estimation import KnownMass, MassEstimator
@@ -235,15 +236,46 @@ def run_bump(scenario: BumpScenario, *, progress: Callable[[str], None] | None =
     return BumpResult(scenario, outcomes, tuple(references))
 
 
+def run_bumps(scenarios: Sequence[BumpScenario], *,
+              progress: Callable[[str], None] | None = None) -> tuple[BumpResult, ...]:
+    """`run_bump` of each scenario, in order, with the MuJoCo rollouts of the paper's loop
+    batched across scenarios that share a bump, a time step and the MuJoCo effects (each
+    simulation keeps its own mass, delay and controller): value for value what `run_bump`
+    gives, in one batch instead of one per scenario (a batch of 3 simulations costs ~8 us per
+    simulated step, one of 18 ~3 us). Extended scenarios run one by one."""
+    results: list[BumpResult | None] = [None] * len(scenarios)
+    groups: dict[tuple, list[int]] = {}
+    for i, s in enumerate(scenarios):
+        if s.extended:
+            results[i] = run_bump(s, progress=progress)
+        else:
+            groups.setdefault((s.bump, s.timestep_s, s.effects), []).append(i)
+    for members in groups.values():
+        group = [scenarios[i] for i in members]
+        for i, outcomes in zip(members, _batched_outcomes(group, progress), strict=True):
+            results[i] = BumpResult(scenarios[i], outcomes)
+    return tuple(results)
+
+
+def run_bumps_on(runner: TaskRunner | None, scenarios: Sequence[BumpScenario], *,
+                 progress: Callable[[str], None] | None = None) -> tuple[BumpResult, ...]:
+    """`run_bumps` in this process (runner None or serial: one batch), or one task per
+    scenario on `runner`'s workers; the same numbers either way."""
+    if runner is None or runner.is_serial:
+        return run_bumps(scenarios, progress=progress)
+    return tuple(run_tasks(runner, run_bump, [dict(scenario=s) for s in scenarios],
+                           progress=progress, what="bumps"))
+
+
 def _outcomes(scenario: BumpScenario, progress: Callable[[str], None] | None
               ) -> tuple[Outcome, ...]:
+    if not scenario.extended:
+        return _batched_outcomes([scenario], progress)[0]
     car, dt = scenario.car, scenario.timestep_s
     steps = delay_steps(scenario.delay_s, dt)
     road = sample(scenario.bump, duration_s=scenario.duration_s, timestep_s=dt)
     qc = build_model(car, timestep_s=dt, effects=scenario.effects)
     force_limit = scenario.effects.actuator_force_limit_n
-    if not scenario.extended:
-        return _batched_outcomes(scenario, road, qc, steps, progress)
     outcomes = []
     for controller in scenario.controllers:
         if progress:
@@ -283,43 +315,53 @@ def _outcomes(scenario: BumpScenario, progress: Callable[[str], None] | None
     return tuple(outcomes)
 
 
-def _batched_outcomes(scenario: BumpScenario, road, qc, steps: int,
-                      progress: Callable[[str], None] | None) -> tuple[Outcome, ...]:
-    """The paper's loop for every controller: MuJoCo as one batch (bit for bit the single
-    rollouts, 1.4-3.5 times faster for 3-6 controllers), the linear model one by one (its
-    batch differs from it in the last bit, and it is cheap)."""
-    car, dt, cs = scenario.car, scenario.timestep_s, scenario.controllers
-    force_limit = scenario.effects.actuator_force_limit_n
+def _batched_outcomes(scenarios: Sequence[BumpScenario], progress: Callable[[str], None] | None
+                      ) -> list[tuple[Outcome, ...]]:
+    """The paper's loop for every controller of every scenario (one bump, time step and
+    effects for all), each model as one batch: MuJoCo bit for bit its single rollouts, the
+    linear model to the last bits (and a simulation's numbers do not depend on what else is
+    in its batch)."""
+    first = scenarios[0]
+    dt, force_limit = first.timestep_s, first.effects.actuator_force_limit_n
+    road = sample(first.bump, duration_s=first.duration_s, timestep_s=dt)
+    models = {s.car: build_model(s.car, timestep_s=dt, effects=s.effects) for s in scenarios}
+    sims = [(i, s, c) for i, s in enumerate(scenarios) for c in s.controllers]
     if progress:
-        progress(f"{', '.join(c.name for c in cs)}: {road.velocity_m_per_s.size} steps on both "
-                 f"models")
-    law = ControlLaw(list(cs), [scenario.scheduling_mass_kg] * len(cs), timestep_s=dt)
-    batch = rollout_mujoco_batch([qc] * len(cs), law, [road] * len(cs), delay_steps=steps)
-    outcomes = []
-    for j, controller in enumerate(cs):
-        try:
-            linear = rollout_linear(car, controller.law(scenario.scheduling_mass_kg, dt), road,
-                                    delay_steps=steps, controller=controller.name)
-        except DivergedError as exc:
-            outcomes.append(Outcome(controller, None, None, None, str(exc)))
+        names = ", ".join(dict.fromkeys(c.name for _, _, c in sims))
+        where = f" in {len(scenarios)} scenarios" if len(scenarios) > 1 else ""
+        progress(f"{names}{where}: {road.velocity_m_per_s.size} steps on both models")
+    law = ControlLaw([c for _, _, c in sims], [s.scheduling_mass_kg for _, s, _ in sims],
+                     timestep_s=dt)
+    steps = np.array([delay_steps(s.delay_s, dt) for _, s, _ in sims])
+    roads = [road] * len(sims)
+    batches = {"linear": rollout_linear_batch([s.car for _, s, _ in sims], law, roads,
+                                              delay_steps=steps),
+               "mujoco": rollout_mujoco_batch([models[s.car] for _, s, _ in sims], law, roads,
+                                              delay_steps=steps)}
+    out: list[list[Outcome]] = [[] for _ in scenarios]
+    for j, (i, scenario, controller) in enumerate(sims):
+        car, d = scenario.car, int(steps[j])
+        failed = {m: b.diverged[j] and b.diverged[j].replace(
+            "rollout", f"rollout of {controller.name!r}", 1) for m, b in batches.items()}
+        if failed["linear"]:
+            out[i].append(Outcome(controller, None, None, None, failed["linear"]))
             continue
-        if batch.diverged[j]:
-            outcomes.append(Outcome(controller, linear, None, None,
-                                    batch.diverged[j].replace("rollout", f"rollout of "
-                                                              f"{controller.name!r}", 1)))
+        linear = batches["linear"].trajectory(j, controller=controller.name)
+        if failed["mujoco"]:  # as the single rollouts: the linear run is kept
+            out[i].append(Outcome(controller, linear, None, None, failed["mujoco"]))
             continue
-        mujoco = batch.trajectory(j, controller=controller.name)
+        mujoco = batches["mujoco"].trajectory(j, controller=controller.name)
         paper = paper_peaks(controller.name, delay_s=scenario.delay_s,
                             sprung_mass_kg=car.sprung_mass_kg,
                             gains_name=controller.gains_name) if scenario.is_paper_case else None
-        outcomes.append(Outcome(
+        out[i].append(Outcome(
             controller, linear, mujoco,
             compare(linear, mujoco, car, gains_name=controller.gains_name, paper=paper), None,
-            events_linear=find_events(linear, car, delay_steps=steps,
+            events_linear=find_events(linear, car, delay_steps=d,
                                       actuator_force_limit_n=force_limit),
-            events_mujoco=find_events(mujoco, car, delay_steps=steps,
+            events_mujoco=find_events(mujoco, car, delay_steps=d,
                                       actuator_force_limit_n=force_limit)))
-    return tuple(outcomes)
+    return [tuple(o) for o in out]
 
 
 def _frozen_time(controller: Controller, car: QuarterCar, scenario, records

@@ -37,7 +37,7 @@ from mjcf.quarter_car import Effects
 from suite.cluster import TaskRunner, run_tasks
 from suite.errors import InputError
 from validate.analysis.compare import Metrics
-from validate.scenarios.bump import BumpResult, BumpScenario, run_bump
+from validate.scenarios.bump import BumpResult, BumpScenario, run_bumps_on
 from validate.scenarios.random import RandomResult, RandomScenario, run_random_split
 from validate.sim.controllers import Controller
 from validate.sim.defaults import BUMP_TIMESTEP_S, RANDOM_TIMESTEP_S
@@ -406,9 +406,8 @@ def run_compare(config: CompareConfig, *, runner: TaskRunner | None = None,
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     scenarios = config.bump_scenarios()
-    bumps = dict(zip(scenarios, run_tasks(runner, run_bump, [dict(scenario=s) for s in
-                                                             scenarios.values()],
-                                          progress=progress, what="bumps"), strict=True))
+    bumps = dict(zip(scenarios, run_bumps_on(runner, list(scenarios.values()), progress=progress),
+                     strict=True))
     timings["bumps"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()

@@ -23,7 +23,7 @@ from designer.parameters import DEFAULT_GAMMA2, DELAY_BOUND_S, PAPER_CAR
 from designer.vehicle import PAPER_VEHICLE, Vehicle
 from suite.cluster import TaskRunner, run_tasks
 from validate.scenarios import envelope
-from validate.scenarios.bump import BumpResult, BumpScenario, run_bump
+from validate.scenarios.bump import BumpResult, BumpScenario, run_bumps_on
 from validate.scenarios.random import RandomResult, RandomScenario, run_random_split
 from validate.sim.controllers import Controller, select_controllers
 from validate.sim.defaults import BUMP_TIMESTEP_S
@@ -167,9 +167,8 @@ def build_report(config: ReportConfig, *, runner: TaskRunner | None = None,
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     scenarios = config.bump_scenarios(controllers)
-    bumps = dict(zip(scenarios, run_tasks(runner, run_bump, [dict(scenario=s) for s in
-                                                             scenarios.values()],
-                                          progress=progress, what="bumps"), strict=True))
+    bumps = dict(zip(scenarios, run_bumps_on(runner, list(scenarios.values()), progress=progress),
+                     strict=True))
     timings["bumps"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
