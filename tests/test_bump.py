@@ -126,3 +126,32 @@ def test_rollouts_are_deterministic():
     b = rollout_mujoco(qc, F, road, delay_steps=100)
     np.testing.assert_array_equal(a.state, b.state)
     np.testing.assert_array_equal(a.sprung_accel_m_per_s2, b.sprung_accel_m_per_s2)
+
+
+def test_bumps_batched_across_masses_and_delays_equal_their_single_runs():
+    """run_bumps puts every scenario's rollouts in one batch per model: each simulation's
+    numbers are those of its own scenario run alone, MuJoCo's bit for bit those of the
+    single rollout, the linear model's to round-off."""
+    from validate.scenarios.bump import run_bumps
+
+    dt, controllers = 1e-3, select_controllers("all")
+    scenarios = [BumpScenario(car=PAPER_CAR.with_sprung_mass(m), delay_s=d, bump=Bump(),
+                              timestep_s=dt, controllers=controllers)
+                 for m in (256.0, 384.0) for d in (0.0, 0.02)]
+    together = run_bumps(scenarios)
+    for scenario, result in zip(scenarios, together, strict=True):
+        alone = run_bump(scenario)
+        assert result.scenario == scenario
+        for a, b in zip(result.outcomes, alone.outcomes, strict=True):
+            assert a.controller.name == b.controller.name and a.diverged is None
+            for model in ("linear", "mujoco"):
+                np.testing.assert_array_equal(getattr(a, model).state, getattr(b, model).state)
+    scenario, outcome = scenarios[3], together[3].outcomes[1]  # state feedback, 384 kg, 20 ms
+    road = sample(scenario.bump, duration_s=scenario.duration_s, timestep_s=dt)
+    F = outcome.controller.law(384.0, dt)
+    single = rollout_mujoco(build_model(scenario.car, timestep_s=dt), F, road, delay_steps=20)
+    np.testing.assert_array_equal(outcome.mujoco.state, single.state)
+    np.testing.assert_array_equal(outcome.mujoco.sprung_accel_m_per_s2,
+                                  single.sprung_accel_m_per_s2)
+    linear = rollout_linear(scenario.car, F, road, delay_steps=20)
+    np.testing.assert_allclose(outcome.linear.state, linear.state, rtol=0, atol=1e-15)
