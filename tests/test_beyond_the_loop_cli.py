@@ -240,6 +240,28 @@ def test_load_events_on_the_bump_and_on_random_roads(tmp_path, capsys):
     assert t[np.argmax(mass > 320.0)] == pytest.approx(2.0, abs=0.02)
 
 
+def test_random_roads_with_an_estimator_report_the_known_mass_runs(tmp_path, capsys):
+    out = tmp_path / "random.json"
+    code, stdout, _ = _run(["random", "--mass", "320", "--controller", "state", "--tests", "1",
+                            "--mass-estimator", "rls", "--load-event", "step,time_s=1,mass_kg=64",
+                            "--json", str(out), "--no-recording"], capsys)
+    assert code == EXIT_OK
+    _fits(stdout)
+    flat = " ".join(stdout.split())
+    assert "state against the true mass known (MuJoCo / linear): rms accel +" in flat
+    assert "state against the schedule left at 320 kg (MuJoCo / linear): rms accel -" in flat
+    doc = json.loads(out.read_text())
+    assert doc["mass_references"] == ["true mass known", "schedule left at 320 kg"]
+    for model in ("linear", "mujoco"):
+        entry = next(r for r in doc["results"] if (r["controller"], r["model"]) == ("state", model))
+        changes = {x["reference"]: x["relative_change_of_rms"]["sprung_accel_m_per_s2"]
+                   for x in entry["relative_to_mass_references"]}
+        assert 0 < changes["true mass known"] < BOARDING_COST_MAX_REL
+        assert changes["schedule left at 320 kg"] < 0
+    passive = next(r for r in doc["results"] if r["controller"] == "passive")
+    assert "relative_to_mass_references" not in passive
+
+
 @pytest.fixture(scope="module")
 def jitter_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("jitter") / "jitter"

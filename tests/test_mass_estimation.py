@@ -241,3 +241,36 @@ def test_bad_estimator_settings_are_refused_naming_the_value(make, message):
     with pytest.raises(ScenarioError) as info:
         make()
     assert message in str(info.value)
+
+
+def test_random_roads_with_an_estimator_run_beside_the_mass_known():
+    """`run_random(mass_references=True)`: the same roads with K(alpha) on the true mass (a
+    known mass that switches at the load event, on the RMS window's clock like the event) and
+    with the schedule left at the starting mass; each active case reports its mean RMS
+    against both."""
+    from validate.scenarios.random import ACTIVE_LEAD_IN_S, run_random, single_case_scenario
+
+    event = LoadEvent.step(1.0, 64.0)  # 1 s into the RMS window: 320 -> 384 kg
+    scenario = single_case_scenario(
+        select_controllers("state"), car=PAPER_CAR, delay_s=0.0, n_roads=1,
+        timestep_s=DT_S, mass_estimator=RLSMassEstimator(), load_events=(event,))
+    result = run_random(scenario, mass_references=True)
+    assert [r.label for r in result.mass_references] == ["true mass known",
+                                                          "schedule left at 320 kg"]
+    known, stale = (r.result for r in result.mass_references)
+    step = int(round((ACTIVE_LEAD_IN_S + event.time_s) / DT_S))
+    for model in ("linear", "mujoco"):
+        where = dict(sprung_mass_kg=320.0, delay_s=0.0, model=model)
+        scheduled = known.case("state", **where).loop[0].record.scheduling_mass_kg
+        assert scheduled[step - 1] == 320.0 and scheduled[step] == 384.0  # at the event
+        stale_record = stale.case("state", **where).loop[0].record
+        assert stale_record.estimator_name is None and stale_record.scheduling_mass_kg is None
+        changes = dict(result.relative_to_references("state", model, sprung_mass_kg=320.0,
+                                                     delay_s=0.0))
+        here = result.case("state", **where).mean_rms["sprung_accel_m_per_s2"]
+        for label, reference in (("true mass known", known), ("schedule left at 320 kg", stale)):
+            there = reference.case("state", **where).mean_rms["sprung_accel_m_per_s2"]
+            assert changes[label]["sprung_accel_m_per_s2"] == pytest.approx(here / there - 1)
+        # Estimating costs a little against the known mass and less than a stale schedule.
+        assert 0 < changes["true mass known"]["sprung_accel_m_per_s2"] < 0.01
+        assert changes["schedule left at 320 kg"]["sprung_accel_m_per_s2"] < 0

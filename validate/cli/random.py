@@ -82,9 +82,14 @@ def run(args: argparse.Namespace) -> int:
         psd = figures.png_bytes(figures.random_psd_figure(result))
         return write_random_recording(result, path, versions=versions, psd_png=psd)
 
+    def compute(scenario, *, progress):
+        # with an estimator, the same roads with the mass known run beside it (the reference
+        # of its RMS; active controllers only)
+        return run_random(scenario, progress=progress, mass_references=True)
+
     scenario = scenario_from_args(args)
     return options.simulate(args, scenario, recording_name=random_recording_name(scenario),
-                            compute=run_random, json_doc=json_doc.random_json,
+                            compute=compute, json_doc=json_doc.random_json,
                             write_recording=write_recording, table=text.random_table)
 
 

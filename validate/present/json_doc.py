@@ -109,6 +109,12 @@ def random_json(result: RandomResult) -> dict[str, Any]:
         if s.extended:
             entry["loop_per_road"] = [_loop_json(r) for r in case.loop]
             entry.update(_frozen_json(case.frozen_time))
+            if case.controller != "passive":
+                entry["relative_to_mass_references"] = [
+                    {"reference": label, "relative_change_of_rms": change}
+                    for label, change in result.relative_to_references(
+                        case.controller, case.model, sprung_mass_kg=case.sprung_mass_kg,
+                        delay_s=case.delay_s)]
         if case.psd_freq_hz is not None:
             entry["psd_sprung_accel"] = {
                 "frequency_hz": case.psd_freq_hz.tolist(),
@@ -124,6 +130,7 @@ def random_json(result: RandomResult) -> dict[str, Any]:
             "effects": s.effects,
             "estimated_mass_kg": s.estimated_mass_kg,
             **s.extensions_json(),
+            "mass_references": [r.label for r in result.mass_references],
             "results": results}
 
 

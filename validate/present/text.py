@@ -336,6 +336,27 @@ def random_loop_lines(result: RandomResult) -> list[str]:
             frozen = frozen_time_text(case.frozen_time)
             if frozen:
                 lines += wrap(f"{c.name}: {frozen}", indent="  ")
+            if result.mass_references and not c.is_passive:
+                lines += _random_reference_lines(result, c.name, case, indent="  ")
+    return lines
+
+
+RANDOM_REFERENCE_LABELS = {"sprung_accel_m_per_s2": "rms accel", "suspension_deflection_m": "x1",
+                           "tyre_deflection_m": "x2", "tyre_load_ratio": "tyre load"}
+
+
+def _random_reference_lines(result: RandomResult, controller: str, case, *,
+                            indent: str) -> list[str]:
+    """This run's mean RMS against the same roads with the mass known (MuJoCo / linear)."""
+    where = dict(sprung_mass_kg=case.sprung_mass_kg, delay_s=case.delay_s)
+    mj = dict(result.relative_to_references(controller, "mujoco", **where))
+    lin = dict(result.relative_to_references(controller, "linear", **where))
+    lines = []
+    for label, change in mj.items():
+        cells = ", ".join(f"{name} {relative(change[q])} / {relative(lin[label][q])}"
+                          for q, name in RANDOM_REFERENCE_LABELS.items())
+        lines += wrap(f"{controller} against the {label} (MuJoCo / linear): {cells}",
+                      indent=indent)
     return lines
 
 

@@ -30,7 +30,6 @@ from suite.cluster import TaskRunner, run_tasks
 from validate.analysis.compare import Comparison, compare
 from validate.analysis.events import Events, find_events
 from validate.analysis.paper_tables import QUANTITIES, paper_peaks
-from validate.errors import DivergedError
 from validate.scenarios.loop_report import (
     BeyondThePaperLoop,
     FrozenTimeCheck,
@@ -49,7 +48,7 @@ from validate.sim.delay import DelayProfile
 from validate.sim.estimation import KnownMass, MassEstimator
 from validate.sim.load import LoadEvent
 from validate.sim.roads import Bump, sample
-from validate.sim.rollout import delay_steps, rollout_linear, rollout_mujoco
+from validate.sim.rollout import delay_steps
 from validate.sim.trajectory import Trajectory
 
 # After the bump the responses decay; 2.2 s more holds every peak (measured: the peaks of
@@ -269,60 +268,22 @@ def run_bumps_on(runner: TaskRunner | None, scenarios: Sequence[BumpScenario], *
 
 def _outcomes(scenario: BumpScenario, progress: Callable[[str], None] | None
               ) -> tuple[Outcome, ...]:
-    if not scenario.extended:
-        return _batched_outcomes([scenario], progress)[0]
-    car, dt = scenario.car, scenario.timestep_s
-    steps = delay_steps(scenario.delay_s, dt)
-    road = sample(scenario.bump, duration_s=scenario.duration_s, timestep_s=dt)
-    qc = build_model(car, timestep_s=dt, effects=scenario.effects)
-    force_limit = scenario.effects.actuator_force_limit_n
-    outcomes = []
-    for controller in scenario.controllers:
-        if progress:
-            progress(f"{controller.name}: {road.velocity_m_per_s.size} steps on both models")
-        F = controller.law(scenario.scheduling_mass_kg, dt)
-        linear = mujoco = None
-        extra = dict(delay_profile=scenario.delay_profile, mass_estimator=scenario.mass_estimator,
-                     load_events=scenario.load_events) if scenario.extended else {}
-        try:
-            linear = rollout_linear(car, F, road, delay_steps=steps, controller=controller.name,
-                                    **extra)
-            mujoco = rollout_mujoco(qc, F, road, delay_steps=steps, controller=controller.name,
-                                    **extra)
-        except DivergedError as exc:
-            outcomes.append(Outcome(controller, linear, mujoco, None, str(exc)))
-            continue
-        paper = paper_peaks(controller.name, delay_s=scenario.delay_s,
-                            sprung_mass_kg=car.sprung_mass_kg,
-                            gains_name=controller.gains_name) if scenario.is_paper_case else None
-        comparison = compare(linear, mujoco, car, gains_name=controller.gains_name, paper=paper)
-        if not scenario.extended:
-            outcomes.append(Outcome(
-                controller, linear, mujoco, comparison, None,
-                events_linear=find_events(linear, car, delay_steps=steps,
-                                          actuator_force_limit_n=force_limit),
-                events_mujoco=find_events(mujoco, car, delay_steps=steps,
-                                          actuator_force_limit_n=force_limit)))
-            continue
-        records = (linear.loop, mujoco.loop)
-        outcomes.append(Outcome(
-            controller, linear, mujoco, comparison, None,
-            events_linear=loop_events(linear, linear.loop, car, actuator_force_limit_n=force_limit),
-            events_mujoco=loop_events(mujoco, mujoco.loop, car, actuator_force_limit_n=force_limit),
-            loop_linear=loop_report(linear, linear.loop, car),
-            loop_mujoco=loop_report(mujoco, mujoco.loop, car),
-            frozen_time=_frozen_time(controller, car, scenario, records)))
-    return tuple(outcomes)
+    return _batched_outcomes([scenario], progress)[0]
 
 
 def _batched_outcomes(scenarios: Sequence[BumpScenario], progress: Callable[[str], None] | None
                       ) -> list[tuple[Outcome, ...]]:
-    """The paper's loop for every controller of every scenario (one bump, time step and
-    effects for all), each model as one batch: MuJoCo bit for bit its single rollouts, the
-    linear model to the last bits (and a simulation's numbers do not depend on what else is
-    in its batch)."""
+    """Every controller of every scenario (one bump, time step and effects for all; an
+    extended scenario alone), each model as one batch: MuJoCo bit for bit its single
+    rollouts, the linear model to the last bits, and a simulation's numbers do not depend on
+    what else is in its batch (a constant delay profile gives the paper's loop's numbers)."""
     first = scenarios[0]
     dt, force_limit = first.timestep_s, first.effects.actuator_force_limit_n
+    extended = first.extended
+    if extended and len(scenarios) > 1:
+        raise ValueError("an extended bump scenario runs alone")
+    extra = dict(delay_profile=first.delay_profile, mass_estimator=first.mass_estimator,
+                 load_events=first.load_events) if extended else {}
     road = sample(first.bump, duration_s=first.duration_s, timestep_s=dt)
     models = {s.car: build_model(s.car, timestep_s=dt, effects=s.effects) for s in scenarios}
     sims = [(i, s, c) for i, s in enumerate(scenarios) for c in s.controllers]
@@ -335,9 +296,9 @@ def _batched_outcomes(scenarios: Sequence[BumpScenario], progress: Callable[[str
     steps = np.array([delay_steps(s.delay_s, dt) for _, s, _ in sims])
     roads = [road] * len(sims)
     batches = {"linear": rollout_linear_batch([s.car for _, s, _ in sims], law, roads,
-                                              delay_steps=steps),
+                                              delay_steps=steps, **extra),
                "mujoco": rollout_mujoco_batch([models[s.car] for _, s, _ in sims], law, roads,
-                                              delay_steps=steps)}
+                                              delay_steps=steps, **extra)}
     out: list[list[Outcome]] = [[] for _ in scenarios]
     for j, (i, scenario, controller) in enumerate(sims):
         car, d = scenario.car, int(steps[j])
@@ -354,13 +315,23 @@ def _batched_outcomes(scenarios: Sequence[BumpScenario], progress: Callable[[str
         paper = paper_peaks(controller.name, delay_s=scenario.delay_s,
                             sprung_mass_kg=car.sprung_mass_kg,
                             gains_name=controller.gains_name) if scenario.is_paper_case else None
+        comparison = compare(linear, mujoco, car, gains_name=controller.gains_name, paper=paper)
+        if not extended:
+            out[i].append(Outcome(
+                controller, linear, mujoco, comparison, None,
+                events_linear=find_events(linear, car, delay_steps=d,
+                                          actuator_force_limit_n=force_limit),
+                events_mujoco=find_events(mujoco, car, delay_steps=d,
+                                          actuator_force_limit_n=force_limit)))
+            continue
+        records = (linear.loop, mujoco.loop)
         out[i].append(Outcome(
-            controller, linear, mujoco,
-            compare(linear, mujoco, car, gains_name=controller.gains_name, paper=paper), None,
-            events_linear=find_events(linear, car, delay_steps=d,
-                                      actuator_force_limit_n=force_limit),
-            events_mujoco=find_events(mujoco, car, delay_steps=d,
-                                      actuator_force_limit_n=force_limit)))
+            controller, linear, mujoco, comparison, None,
+            events_linear=loop_events(linear, linear.loop, car, actuator_force_limit_n=force_limit),
+            events_mujoco=loop_events(mujoco, mujoco.loop, car, actuator_force_limit_n=force_limit),
+            loop_linear=loop_report(linear, linear.loop, car),
+            loop_mujoco=loop_report(mujoco, mujoco.loop, car),
+            frozen_time=_frozen_time(controller, car, scenario, records)))
     return [tuple(o) for o in out]
 
 

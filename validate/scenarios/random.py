@@ -76,7 +76,7 @@ from validate.sim.batch import DEFAULT_CHUNK_SIMS, rollout_linear_batch, rollout
 from validate.sim.controllers import ControlLaw, Controller
 from validate.sim.defaults import RANDOM_N_ROADS, RANDOM_TIMESTEP_S
 from validate.sim.delay import DelayProfile
-from validate.sim.estimation import MassEstimator
+from validate.sim.estimation import KnownMass, MassEstimator
 from validate.sim.load import LoadEvent
 from validate.sim.loop import LoopRecord
 from validate.sim.roads import RandomRoad, kmh_to_m_per_s, sample
@@ -244,6 +244,8 @@ class RandomResult:
     # What the rollouts cost: wall seconds in each model's batched rollouts and the simulated
     # steps each model took (summed over the parts of a split run).
     costs: dict[str, float] = field(default_factory=dict)
+    # With an estimator: the same roads with the mass known (`run_random(mass_references=True)`).
+    mass_references: tuple[RandomMassReference, ...] = ()
 
     def case(self, controller: str, *, sprung_mass_kg: float, delay_s: float,
              model: str) -> RandomCase:
@@ -269,6 +271,64 @@ class RandomResult:
     def outside_certificate(self) -> str | None:
         """The scenario's label: why the runs are outside the paper's certificate, or None."""
         return self.scenario.outside_certificate
+
+    def relative_to_references(self, controller: str, model: str, *, sprung_mass_kg: float,
+                               delay_s: float) -> tuple[tuple[str, dict[str, float | None]], ...]:
+        """For one case on one model ("linear" | "mujoco"): (label, {quantity: mean RMS of this
+        run / the reference's - 1}) per mass reference; None where either run diverged."""
+        out = []
+        here = self.case(controller, sprung_mass_kg=sprung_mass_kg, delay_s=delay_s,
+                         model=model).mean_rms
+        for ref in self.mass_references:
+            there = ref.result.case(controller, sprung_mass_kg=sprung_mass_kg, delay_s=delay_s,
+                                    model=model).mean_rms
+            out.append((ref.label, {q: None if not (np.isfinite(here[q]) and np.isfinite(there[q])
+                                                    and there[q] > 0) else here[q] / there[q] - 1
+                                    for q in RMS_QUANTITIES}))
+        return tuple(out)
+
+
+@dataclass(frozen=True)
+class RandomMassReference:
+    """The same roads with the sprung mass known, beside runs whose K(alpha) follows an online
+    estimate (active controllers only), labelled as the bump's (`MassReference`): "true mass
+    known" (K(alpha) on the true mass, switched when a load event changes it) or "schedule
+    left at M kg" (the same load events and no estimator)."""
+
+    label: str
+    result: RandomResult
+
+
+def mass_reference_scenarios(scenario: RandomScenario
+                             ) -> tuple[tuple[str, RandomScenario], ...]:
+    """(label, scenario) of the references of a run with an estimator: the same roads, delay
+    profile and load events with the mass known; with load events also the schedule left at
+    the starting mass. () without an estimator or without an active controller; one mass per
+    scenario (the known mass replays that mass's load events)."""
+    active = tuple(c for c in scenario.controllers if not c.is_passive)
+    if scenario.mass_estimator is None or not active:
+        return ()
+    stale = replace(scenario, controllers=active, mass_estimator=None)
+    if not scenario.load_events:
+        return (("true mass known", stale),)
+    if len(scenario.sprung_masses_kg) != 1:
+        raise ScenarioError("a known-mass reference with load events needs one sprung mass, got "
+                            f"{len(scenario.sprung_masses_kg)}")
+    (mass,) = scenario.sprung_masses_kg
+    # The true mass on the RMS window's clock, as the load events count; shifted by each run's
+    # lead-in when it runs (`_estimator_at`).
+    known = replace(stale, mass_estimator=KnownMass.of(
+        scenario.load_events, mass, n_steps=int(round(scenario.window_s / scenario.timestep_s)),
+        timestep_s=scenario.timestep_s, fallback_range=scenario.mass_estimator.fallback_range))
+    return (("true mass known", known), (f"schedule left at {mass:g} kg", stale))
+
+
+def _estimator_at(estimator: MassEstimator | None, lead_in_s: float) -> MassEstimator | None:
+    """The estimator of a run with this lead-in: a known mass's changes move with the load
+    events (`RandomScenario.load_events_at`); an estimator proper is the same."""
+    if isinstance(estimator, KnownMass):
+        return replace(estimator, changes=tuple((t + lead_in_s, m) for t, m in estimator.changes))
+    return estimator
 
 
 @dataclass(frozen=True)
@@ -301,8 +361,24 @@ def rms_over_window(state: np.ndarray, accel: np.ndarray, car: QuarterCar,
 
 
 def run_random(scenario: RandomScenario, *, chunk_sims: int = DEFAULT_CHUNK_SIMS,
-               progress: Callable[[str], None] | None = None) -> RandomResult:
-    """Run every case of the scenario on both models (batched), reduce to RMS and PSD."""
+               progress: Callable[[str], None] | None = None,
+               mass_references: bool = False) -> RandomResult:
+    """Run every case of the scenario on both models (batched), reduce to RMS and PSD. With
+    `mass_references` and an estimator, the references of `mass_reference_scenarios` run too
+    (RandomResult.mass_references)."""
+    result = _run_random(scenario, chunk_sims=chunk_sims, progress=progress)
+    if not mass_references:
+        return result
+    references = []
+    for label, reference in mass_reference_scenarios(scenario):
+        say = None if progress is None else (lambda m, label=label: progress(f"{label}: {m}"))
+        references.append(RandomMassReference(label, _run_random(reference, chunk_sims=chunk_sims,
+                                                                 progress=say)))
+    return replace(result, mass_references=tuple(references))
+
+
+def _run_random(scenario: RandomScenario, *, chunk_sims: int,
+                progress: Callable[[str], None] | None) -> RandomResult:
     s, dt = scenario, scenario.timestep_s
     roads = s.roads()
     window = roads[0].period_s
@@ -358,7 +434,8 @@ def run_random(scenario: RandomScenario, *, chunk_sims: int = DEFAULT_CHUNK_SIMS
             if s.extended:
                 extra = dict(delay_profile=[None if c.controller.is_passive else s.delay_profile
                                             for c in chunk],
-                             mass_estimator=s.mass_estimator, load_events=s.load_events_at(lead))
+                             mass_estimator=_estimator_at(s.mass_estimator, lead),
+                             load_events=s.load_events_at(lead))
             t0 = time.perf_counter()
             out = {"mujoco": rollout_mujoco_batch([models[c.car.sprung_mass_kg] for c in chunk],
                                                   F, rds, delay_steps=d,
