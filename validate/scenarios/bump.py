@@ -19,7 +19,7 @@ the starting mass: what estimation costs (`BumpResult.relative_to_references`).
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -37,6 +37,7 @@ from validate.scenarios.loop_report import (
     check_extensions,
     frozen_time_checks,
     frozen_time_checks_at,
+    known_mass_references,
     loop_events,
     loop_report,
     outside_certificate,
@@ -45,7 +46,7 @@ from validate.sim import budget
 from validate.sim.batch import rollout_linear_batch, rollout_mujoco_batch
 from validate.sim.controllers import ControlLaw, Controller
 from validate.sim.delay import DelayProfile
-from validate.sim.estimation import KnownMass, MassEstimator
+from validate.sim.estimation import MassEstimator
 from validate.sim.load import LoadEvent
 from validate.sim.roads import Bump, sample
 from validate.sim.rollout import delay_steps
@@ -202,21 +203,9 @@ class BumpResult:
 
 def mass_reference_scenarios(scenario: BumpScenario) -> tuple[tuple[str, BumpScenario], ...]:
     """(label, scenario) of the references of a run with an estimator (MassReference): the
-    same bump, delay profile and load events with the mass known, active controllers only;
-    with load events also the schedule left at the starting mass. () without an estimator or
-    without an active controller."""
-    active = tuple(c for c in scenario.controllers if not c.is_passive)
-    if scenario.mass_estimator is None or not active:
-        return ()
-    stale = replace(scenario, controllers=active, mass_estimator=None)
-    if not scenario.load_events:
-        return (("true mass known", stale),)
-    n_steps = int(round(scenario.duration_s / scenario.timestep_s))
-    known = replace(stale, mass_estimator=KnownMass.of(
-        scenario.load_events, scenario.car.sprung_mass_kg, n_steps=n_steps,
-        timestep_s=scenario.timestep_s, fallback_range=scenario.mass_estimator.fallback_range))
-    return (("true mass known", known),
-            (f"schedule left at {scenario.car.sprung_mass_kg:g} kg", stale))
+    same bump with the mass known (`known_mass_references`)."""
+    return known_mass_references(scenario, mass_kg=scenario.car.sprung_mass_kg,
+                                 n_steps=int(round(scenario.duration_s / scenario.timestep_s)))
 
 
 def run_bump(scenario: BumpScenario, *, progress: Callable[[str], None] | None = None,

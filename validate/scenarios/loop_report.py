@@ -24,7 +24,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -35,7 +36,7 @@ from validate.analysis.events import Events, intervals
 from validate.errors import ScenarioError
 from validate.sim.controllers import Controller
 from validate.sim.delay import DelayProfile, whole_steps
-from validate.sim.estimation import MassEstimator
+from validate.sim.estimation import KnownMass, MassEstimator
 from validate.sim.load import LoadEvent, mass_schedule
 from validate.sim.loop import LoopRecord, is_extended
 from validate.sim.trajectory import Trajectory
@@ -303,6 +304,24 @@ class BeyondThePaperLoop:
                 else self.mass_estimator.to_json_dict(),
                 "load_events": [e.to_json_dict() for e in self.load_events],
                 "outside_certificate": self.outside_certificate}
+
+
+def known_mass_references(scenario, *, mass_kg: float, n_steps: int) -> tuple[tuple[str, Any], ...]:
+    """(label, scenario) of the references of a run with an estimator (a bump or random-road
+    scenario): the same run, delay profile and load events with the mass known, its active
+    controllers only ("true mass known": K(alpha) on the true mass, switched when a load event
+    changes it, replayed over n_steps from mass_kg); with load events also "schedule left at
+    M kg" (no estimator). () without an estimator or without an active controller."""
+    active = tuple(c for c in scenario.controllers if not c.is_passive)
+    if scenario.mass_estimator is None or not active:
+        return ()
+    stale = replace(scenario, controllers=active, mass_estimator=None)
+    if not scenario.load_events:
+        return (("true mass known", stale),)
+    known = replace(stale, mass_estimator=KnownMass.of(
+        scenario.load_events, mass_kg, n_steps=n_steps, timestep_s=scenario.timestep_s,
+        fallback_range=scenario.mass_estimator.fallback_range))
+    return (("true mass known", known), (f"schedule left at {mass_kg:g} kg", stale))
 
 
 def outside_certificate(*, delay_profile: DelayProfile | None, mass_estimator: MassEstimator | None,

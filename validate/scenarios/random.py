@@ -67,6 +67,7 @@ from validate.scenarios.loop_report import (
     check_extensions,
     frozen_time_checks,
     frozen_time_checks_at,
+    known_mass_references,
     loop_events,
     loop_report,
     outside_certificate,
@@ -301,26 +302,15 @@ class RandomMassReference:
 
 def mass_reference_scenarios(scenario: RandomScenario
                              ) -> tuple[tuple[str, RandomScenario], ...]:
-    """(label, scenario) of the references of a run with an estimator: the same roads, delay
-    profile and load events with the mass known; with load events also the schedule left at
-    the starting mass. () without an estimator or without an active controller; one mass per
-    scenario (the known mass replays that mass's load events)."""
-    active = tuple(c for c in scenario.controllers if not c.is_passive)
-    if scenario.mass_estimator is None or not active:
-        return ()
-    stale = replace(scenario, controllers=active, mass_estimator=None)
-    if not scenario.load_events:
-        return (("true mass known", stale),)
-    if len(scenario.sprung_masses_kg) != 1:
+    """(label, scenario) of the references of a run with an estimator: the same roads with the
+    mass known (`known_mass_references`; its known mass on the RMS window's clock, as the load
+    events count, shifted by each run's lead-in when it runs). One sprung mass per scenario
+    with load events (the known mass replays that mass's)."""
+    if scenario.load_events and len(scenario.sprung_masses_kg) != 1:
         raise ScenarioError("a known-mass reference with load events needs one sprung mass, got "
                             f"{len(scenario.sprung_masses_kg)}")
-    (mass,) = scenario.sprung_masses_kg
-    # The true mass on the RMS window's clock, as the load events count; shifted by each run's
-    # lead-in when it runs (`_estimator_at`).
-    known = replace(stale, mass_estimator=KnownMass.of(
-        scenario.load_events, mass, n_steps=int(round(scenario.window_s / scenario.timestep_s)),
-        timestep_s=scenario.timestep_s, fallback_range=scenario.mass_estimator.fallback_range))
-    return (("true mass known", known), (f"schedule left at {mass:g} kg", stale))
+    return known_mass_references(scenario, mass_kg=scenario.sprung_masses_kg[0],
+                                 n_steps=int(round(scenario.window_s / scenario.timestep_s)))
 
 
 def _estimator_at(estimator: MassEstimator | None, lead_in_s: float) -> MassEstimator | None:
