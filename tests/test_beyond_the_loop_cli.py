@@ -308,3 +308,27 @@ def test_validate_jitter_bad_input_exits_2_before_any_work(tmp_path, capsys):
         assert code == EXIT_BAD_INPUT and out == "" and len(err.strip().splitlines()) == 1
         assert message in err
     assert not (tmp_path / "j").exists()
+
+
+def test_the_api_takes_the_options_beyond_the_loop():
+    """validate.bump / random_road take a DelayProfile, a mass estimator and load events as
+    the command line does: a constant profile changes no number, an estimator brings its
+    known-mass runs, a bad estimator is refused."""
+    import validate
+    from suite.errors import InputError
+    from validate.sim.delay import DelayProfile
+    from validate.sim.load import LoadEvent
+
+    plain = validate.bump(["state"], mass_kg=256, delay_s=0.02, timestep_s=1e-3)
+    constant = validate.bump(["state"], mass_kg=256, timestep_s=1e-3,
+                             delay_profile=DelayProfile.constant(0.02))
+    assert constant.scenario.delay_s == 0.02  # named by the profile's delay
+    for a, b in zip(plain.outcomes, constant.outcomes, strict=True):
+        np.testing.assert_array_equal(a.mujoco.state, b.mujoco.state)
+    estimated = validate.random_road(["state"], mass_kg=320, n_roads=1, mass_estimator="rls",
+                                     load_events=[LoadEvent.step(1.0, 64.0)])
+    assert "online estimate" in estimated.outside_certificate
+    assert [r.label for r in estimated.mass_references] == ["true mass known",
+                                                            "schedule left at 320 kg"]
+    with pytest.raises(InputError, match="'kalman'"):
+        validate.bump(["state"], mass_kg=320, mass_estimator="kalman")

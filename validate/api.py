@@ -16,6 +16,18 @@ A controller may be given as:
     import validate
     result = validate.bump(["passive", "state"], mass_kg=256, delay_s=0.05)
     result.outcomes[1].comparison.mujoco.peaks["sprung_accel_m_per_s2"]
+
+Beyond the paper's loop, `bump` and `random_road` take what `--delay-profile`,
+`--mass-estimator` and `--load-event` give on the command line: a `DelayProfile`
+(validate.sim.delay; `delay_s` then defaults to its largest delay, which names the run), a
+mass estimator ("rls" for the vehicle's RLS estimator, or an estimator object of
+validate.sim.estimation) and `LoadEvent`s (validate.sim.load; on random roads their times
+count from the start of the RMS window). With an estimator the same run with the mass known
+runs beside it (`result.mass_references`). Such results are labelled outside the certificate.
+
+    from validate.sim.delay import DelayProfile
+    validate.bump(["state"], mass_kg=320, delay_profile=DelayProfile.sinusoidal(
+        0.01, 0.05, rate_hz=2.0), mass_estimator="rls")
 """
 
 from __future__ import annotations
@@ -41,6 +53,9 @@ from validate.scenarios.compare import CompareConfig, CompareResult, run_compare
 from validate.scenarios.random import RandomResult, run_random, single_case_scenario
 from validate.sim.controllers import Controller
 from validate.sim.defaults import BUMP_TIMESTEP_S, RANDOM_N_ROADS, RANDOM_TIMESTEP_S
+from validate.sim.delay import DelayProfile
+from validate.sim.estimation import RLSMassEstimator
+from validate.sim.load import LoadEvent
 from validate.sim.roads import Bump, kmh_to_m_per_s
 
 __all__ = ["bump", "random_road", "compare", "controller", "load_vehicle", "BumpResult",
@@ -117,14 +132,35 @@ def _check_mass(v: Vehicle, what: str, mass_kg: float, allow: bool) -> None:
         warnings.warn(warning, UserWarning, stacklevel=3)
 
 
+def _run_delay(delay_s: float | None, profile: DelayProfile | None) -> float:
+    """The delay that names a run: the one given, else the profile's largest, else 0."""
+    if delay_s is not None:
+        return delay_s
+    return 0.0 if profile is None else profile.upper_delay_s
+
+
+def _estimator(estimator: Any, v: Vehicle):
+    """None, "rls" (the RLS estimator on the vehicle's design range, as --mass-estimator rls)
+    or an estimator object, as given."""
+    if isinstance(estimator, str):
+        if estimator != "rls":
+            raise InputError(f"mass_estimator must be 'rls' or an estimator object, got "
+                             f"{estimator!r}")
+        return RLSMassEstimator(fallback_range=v.mass_range)
+    return estimator
+
+
 def bump(controllers: Sequence[ControllerLike] = ("passive", "state", "output"), *,
-         mass_kg: float, delay_s: float = 0.0, vehicle: str | os.PathLike | Vehicle | None = None,
+         mass_kg: float, delay_s: float | None = None, vehicle: str | os.PathLike | Vehicle | None = None,
          road: Bump | None = None, timestep_s: float = BUMP_TIMESTEP_S,
          effects: Effects | None = None, estimated_mass_kg: float | None = None,
+         delay_profile: DelayProfile | None = None, mass_estimator: Any = None,
+         load_events: Sequence[LoadEvent] = (),
          allow_mass_outside_range: bool = False, allow_foreign_gains: bool = False,
          progress: Callable[[str], None] | None = None) -> BumpResult:
     """`validate bump`: the controllers on the vehicle's bump (or `road`) at `mass_kg` and
-    `delay_s` (whole time steps), on MuJoCo and on the linear model."""
+    `delay_s` (whole time steps), on MuJoCo and on the linear model; delay_profile,
+    mass_estimator and load_events as in the module docstring."""
     v = _as_vehicle(vehicle)
     _check_mass(v, "mass_kg", mass_kg, allow_mass_outside_range)
     if estimated_mass_kg is not None:
@@ -132,24 +168,31 @@ def bump(controllers: Sequence[ControllerLike] = ("passive", "state", "output"),
     d = v.scenario
     road = road or Bump(height_m=d.bump_height_m, length_m=d.bump_length_m,
                         speed_m_per_s=kmh_to_m_per_s(d.bump_speed_kmh))
-    scenario = BumpScenario(car=v.at_mass(mass_kg), delay_s=delay_s, bump=road,
-                            timestep_s=timestep_s,
+    scenario = BumpScenario(car=v.at_mass(mass_kg), delay_s=_run_delay(delay_s, delay_profile),
+                            bump=road, timestep_s=timestep_s,
                             controllers=_controllers(controllers, v, allow_foreign_gains),
                             effects=effects or Effects.of_vehicle(v),
-                            estimated_mass_kg=estimated_mass_kg, vehicle_name=v.name)
-    return run_bump(scenario, progress=progress)
+                            estimated_mass_kg=estimated_mass_kg, vehicle_name=v.name,
+                            delay_profile=delay_profile,
+                            mass_estimator=_estimator(mass_estimator, v),
+                            load_events=tuple(load_events))
+    return run_bump(scenario, progress=progress, mass_references=True)
 
 
 def random_road(controllers: Sequence[ControllerLike] = ("passive", "state", "output"), *,
-                mass_kg: float, delay_s: float = 0.0, vehicle: str | os.PathLike | Vehicle | None = None,
+                mass_kg: float, delay_s: float | None = None,
+                vehicle: str | os.PathLike | Vehicle | None = None,
                 road_class: str | None = None, speed_kmh: float | None = None,
                 n_roads: int = RANDOM_N_ROADS, seed: int = 0,
                 timestep_s: float = RANDOM_TIMESTEP_S, effects: Effects | None = None,
-                estimated_mass_kg: float | None = None, allow_mass_outside_range: bool = False,
+                estimated_mass_kg: float | None = None,
+                delay_profile: DelayProfile | None = None, mass_estimator: Any = None,
+                load_events: Sequence[LoadEvent] = (), allow_mass_outside_range: bool = False,
                 allow_foreign_gains: bool = False,
                 progress: Callable[[str], None] | None = None) -> RandomResult:
     """`validate random`: the controllers on `n_roads` seeded random roads of the vehicle's
-    class and speed (or the given ones) at `mass_kg` and `delay_s`, on both models."""
+    class and speed (or the given ones) at `mass_kg` and `delay_s`, on both models;
+    delay_profile, mass_estimator and load_events as in the module docstring."""
     v = _as_vehicle(vehicle)
     _check_mass(v, "mass_kg", mass_kg, allow_mass_outside_range)
     if estimated_mass_kg is not None:
@@ -157,12 +200,14 @@ def random_road(controllers: Sequence[ControllerLike] = ("passive", "state", "ou
     d = v.scenario
     scenario = single_case_scenario(
         _controllers(controllers, v, allow_foreign_gains), car=v.at_mass(mass_kg),
-        delay_s=delay_s, road_class=(road_class or d.random_road_class).strip().upper(),
+        delay_s=_run_delay(delay_s, delay_profile),
+        road_class=(road_class or d.random_road_class).strip().upper(),
         speed_m_per_s=kmh_to_m_per_s(d.random_speed_kmh if speed_kmh is None else speed_kmh),
         n_roads=n_roads, seed=seed, timestep_s=timestep_s,
         effects=effects or Effects.of_vehicle(v), estimated_mass_kg=estimated_mass_kg,
-        vehicle_name=v.name)
-    return run_random(scenario, progress=progress)
+        vehicle_name=v.name, delay_profile=delay_profile,
+        mass_estimator=_estimator(mass_estimator, v), load_events=tuple(load_events))
+    return run_random(scenario, progress=progress, mass_references=True)
 
 
 def compare(controllers: Sequence[ControllerLike] = compare_scenario.BUILTIN_CONTROLLERS, *,
