@@ -217,6 +217,34 @@ def _markdown_block(text: str) -> str:
     return "```\n" + text + "\n```"
 
 
+def _scenario_lines(s, loaded, road_lines: list[str], plots: str) -> list[str]:
+    """The scenario text of a whole-car bump or random-road recording: the car and its load,
+    the road, the loop, how to read the plots, the warnings."""
+    return [f"- {s.car.name} ({s.car.kind} car), load case {s.load_case.name} "
+            f"(+{s.load_case.added_mass_kg:g} kg), m_s = {loaded.sprung_mass_kg:.1f} kg",
+            *road_lines,
+            f"- tau = {s.delay_s * 1e3:g} ms, dt = {s.timestep_s:g} s, struts {s.suspension}, "
+            f"effects: {s.effects.describe()}",
+            plots, PANEL_KEY, *[f"- WARNING {w}" for w in s.warnings]]
+
+
+def _log_texts(rec: rr.RecordingStream, markdown: str, table: str) -> None:
+    rec.log("/scenario", rr.TextDocument(markdown, media_type=rr.MediaType.MARKDOWN), static=True)
+    rec.log("/results", rr.TextDocument(_markdown_block(table), media_type=rr.MediaType.MARKDOWN),
+            static=True)
+
+
+def _draw_lane(rec: rr.RecordingStream, c: str, mujoco, linear, loaded, *,
+               speed_m_per_s: float, lane_y_m: float) -> None:
+    """Controller c's road and car in 3D in its lane (MuJoCo's run, the linear one if MuJoCo's
+    diverged; nothing if both did)."""
+    shown = mujoco if mujoco is not None else linear
+    if shown is not None:
+        _road(rec, f"/world/{c}", shown, loaded, speed_m_per_s=speed_m_per_s, lane_y_m=lane_y_m)
+        _car(rec, f"/world/{c}", shown, loaded, speed_m_per_s=speed_m_per_s, lane_y_m=lane_y_m,
+             label=c)
+
+
 def _lanes(controllers: list[str], loaded) -> dict[str, float]:
     width = float(np.max(loaded.corner_y_m) - np.min(loaded.corner_y_m)) if loaded.is_full else 1.4
     return {c: i * (width + LANE_GAP_M) for i, c in enumerate(controllers)}
@@ -232,33 +260,21 @@ def write_whole_car_bump_recording(result: WholeCarBumpResult, path: str | os.Pa
     lanes = _lanes(controllers, loaded)
     blueprint = _blueprint(controllers, loaded.corners, trajs)
     road = s.road
-    markdown = _scenario_markdown("Whole-car bump", [
-        f"- {s.car.name} ({s.car.kind} car), load case {s.load_case.name} "
-        f"(+{s.load_case.added_mass_kg:g} kg), m_s = {loaded.sprung_mass_kg:.1f} kg",
+    markdown = _scenario_markdown("Whole-car bump", _scenario_lines(s, loaded, [
         f"- road: {road.name}, length {road.length_m:g} m, v0 = {road.speed_m_per_s * 3.6:g} "
-        f"km/h; rear wheels {s.car.wheelbase_m / road.speed_m_per_s:.3f} s later",
-        f"- tau = {s.delay_s * 1e3:g} ms, dt = {s.timestep_s:g} s, struts {s.suspension}, "
-        f"effects: {s.effects.describe()}",
-        "- plots: MuJoCo wide, linear thin inside it, the corner's quarter car (linear) green",
-        PANEL_KEY,
-        *[f"- WARNING {w}" for w in s.warnings]], versions)
+        f"km/h; rear wheels {s.car.wheelbase_m / road.speed_m_per_s:.3f} s later"],
+        "- plots: MuJoCo wide, linear thin inside it, the corner's quarter car (linear) green"),
+        versions)
 
     def log(rec: rr.RecordingStream) -> None:
-        rec.log("/scenario", rr.TextDocument(markdown, media_type=rr.MediaType.MARKDOWN),
-                static=True)
-        rec.log("/results", rr.TextDocument(_markdown_block(bump_table(result)),
-                                            media_type=rr.MediaType.MARKDOWN), static=True)
+        _log_texts(rec, markdown, bump_table(result))
         for o in result.outcomes:
             c = o.controller.name
             quarter = {corner: t for (corner, model), t in o.quarter_trajectories.items()
                        if model == "linear"}
             _corner_series(rec, c, o.mujoco, o.linear, quarter)
-            shown = o.mujoco if o.mujoco is not None else o.linear
-            if shown is not None:
-                _road(rec, f"/world/{c}", shown, loaded, speed_m_per_s=road.speed_m_per_s,
-                      lane_y_m=lanes[c])
-                _car(rec, f"/world/{c}", shown, loaded, speed_m_per_s=road.speed_m_per_s,
-                     lane_y_m=lanes[c], label=c)
+            _draw_lane(rec, c, o.mujoco, o.linear, loaded, speed_m_per_s=road.speed_m_per_s,
+                       lane_y_m=lanes[c])
 
     return write_recording(path, blueprint, log)
 
@@ -274,30 +290,17 @@ def write_whole_car_random_recording(result: WholeCarRandomResult, path: str | o
              for c in controllers}
     lanes = _lanes(controllers, loaded)
     blueprint = _blueprint(controllers, loaded.corners, trajs)
-    markdown = _scenario_markdown("Whole-car random roads", [
-        f"- {s.car.name} ({s.car.kind} car), load case {s.load_case.name} "
-        f"(+{s.load_case.added_mass_kg:g} kg), m_s = {loaded.sprung_mass_kg:.1f} kg",
+    markdown = _scenario_markdown("Whole-car random roads", _scenario_lines(s, loaded, [
         f"- road class {s.road_class}, v0 = {s.speed_m_per_s * 3.6:g} km/h, coherence "
-        f"{s.coherence}, {s.n_roads} roads from seed {s.seed}; drawn: road {s.keep_road}",
-        f"- tau = {s.delay_s * 1e3:g} ms, dt = {s.timestep_s:g} s, struts {s.suspension}, "
-        f"effects: {s.effects.describe()}",
-        "- plots: MuJoCo wide, linear thin inside it",
-        PANEL_KEY,
-        *[f"- WARNING {w}" for w in s.warnings]], versions)
+        f"{s.coherence}, {s.n_roads} roads from seed {s.seed}; drawn: road {s.keep_road}"],
+        "- plots: MuJoCo wide, linear thin inside it"), versions)
 
     def log(rec: rr.RecordingStream) -> None:
-        rec.log("/scenario", rr.TextDocument(markdown, media_type=rr.MediaType.MARKDOWN),
-                static=True)
-        rec.log("/results", rr.TextDocument(_markdown_block(random_table(result)),
-                                            media_type=rr.MediaType.MARKDOWN), static=True)
+        _log_texts(rec, markdown, random_table(result))
         for c in controllers:
             mujoco, linear = trajs[c]
             _corner_series(rec, c, mujoco, linear, {})
-            shown = mujoco if mujoco is not None else linear
-            if shown is not None:
-                _road(rec, f"/world/{c}", shown, loaded, speed_m_per_s=s.speed_m_per_s,
-                      lane_y_m=lanes[c])
-                _car(rec, f"/world/{c}", shown, loaded, speed_m_per_s=s.speed_m_per_s,
-                     lane_y_m=lanes[c], label=c)
+            _draw_lane(rec, c, mujoco, linear, loaded, speed_m_per_s=s.speed_m_per_s,
+                       lane_y_m=lanes[c])
 
     return write_recording(path, blueprint, log)
