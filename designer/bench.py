@@ -51,23 +51,12 @@ def _stats(times_s: list[float], statuses: list[str], cpu_s: list[float]) -> dic
             "cpu_median_ms": float(np.median(cpu_s) * 1e3), "statuses": counts}
 
 
-def _time(problem, gains: list[np.ndarray]) -> dict[str, Any]:
+def _time(evaluate, gains: list[np.ndarray]) -> dict[str, Any]:
+    """Wall and CPU time of `evaluate(K)` (a certificate evaluation) for each of `gains`."""
     times, statuses, cpu = [], [], []
     for K in gains:
         c0, t0 = time.process_time(), time.perf_counter()
-        cert = problem.evaluate(K)
-        times.append(time.perf_counter() - t0)
-        cpu.append(time.process_time() - c0)
-        statuses.append(cert.status)
-    return _stats(times, statuses, cpu)
-
-
-def _time_rebuilds(build, K: np.ndarray, n: int) -> dict[str, Any]:
-    """Like _time, with the problem built and compiled anew inside each timed evaluation."""
-    times, statuses, cpu = [], [], []
-    for _ in range(n):
-        c0, t0 = time.process_time(), time.perf_counter()
-        cert = build().evaluate(K)
+        cert = evaluate(K)
         times.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
         statuses.append(cert.status)
@@ -146,7 +135,7 @@ def run_bench(*, repeats: int = 30, seed: int = 0, processes: int = 2,
                                           np.array(case.C), delay_bound_s=vehicle.delay_bound_s,
                                           gamma2=DEFAULT_GAMMA2, solver=solver)
         problems[fb].evaluate(starts[fb])  # compile
-        out["categories"][f"paper_{fb}"] = _time(problems[fb], [starts[fb]] * repeats)
+        out["categories"][f"paper_{fb}"] = _time(problems[fb].evaluate, [starts[fb]] * repeats)
     state = problems["state"]
     K0 = starts["state"]
     tau_bar = state.delay_bound_s
@@ -161,21 +150,23 @@ def run_bench(*, repeats: int = 30, seed: int = 0, processes: int = 2,
                     break
         return found
 
-    out["categories"]["random_feasible_looking"] = _time(state, draw(
+    out["categories"]["random_feasible_looking"] = _time(state.evaluate, draw(
         lambda: K0 * (1 + RANDOM_PERTURBATION * rng.standard_normal(K0.shape)),
         lambda m: m > tau_bar))
-    out["categories"]["unstable"] = _time(state, draw(
+    out["categories"]["unstable"] = _time(state.evaluate, draw(
         lambda: rng.uniform(-1e4, 1e4, K0.shape), lambda m: m <= tau_bar))
-    out["categories"]["stable_not_certified"] = _time(state, draw(
+    out["categories"]["stable_not_certified"] = _time(state.evaluate, draw(
         lambda: K0 * rng.uniform(2.3, 3.0), lambda m: m > tau_bar))
-    problem_args = dict(delay_bound_s=tau_bar, gamma2=DEFAULT_GAMMA2, solver="clarabel")
-    reused = CertificateProblem(vehicle.car, state.vertex_sprung_mass_kg, state.C,
-                                **problem_args)
+    def clarabel_problem() -> CertificateProblem:
+        return CertificateProblem(vehicle.car, state.vertex_sprung_mass_kg, state.C,
+                                  delay_bound_s=tau_bar, gamma2=DEFAULT_GAMMA2, solver="clarabel")
+
+    reused = clarabel_problem()
     reused.evaluate(K0)  # compile
-    out["categories"]["clarabel_reused"] = _time(reused, [K0] * repeats)
-    out["categories"]["rebuilt_each_time"] = _time_rebuilds(
-        lambda: CertificateProblem(vehicle.car, state.vertex_sprung_mass_kg, state.C,
-                                   **problem_args), K0, min(REBUILD_REPEATS, repeats))
+    out["categories"]["clarabel_reused"] = _time(reused.evaluate, [K0] * repeats)
+    # build and compile inside the timed call
+    out["categories"]["rebuilt_each_time"] = _time(lambda K: clarabel_problem().evaluate(K),
+                                                   [K0] * min(REBUILD_REPEATS, repeats))
     out["median_ms"] = out["categories"]["paper_state"]["median_ms"]
     out["solver"] = state.solver
     if processes > 0:

@@ -226,11 +226,11 @@ def run_bump(scenario: BumpScenario, *, progress: Callable[[str], None] | None =
 
 def run_bumps(scenarios: Sequence[BumpScenario], *,
               progress: Callable[[str], None] | None = None) -> tuple[BumpResult, ...]:
-    """`run_bump` of each scenario, in order, with the MuJoCo rollouts of the paper's loop
-    batched across scenarios that share a bump, a time step and the MuJoCo effects (each
+    """`run_bump` of each scenario, in order, with the rollouts of the paper's loop batched
+    per model across scenarios that share a bump, a time step and the MuJoCo effects (each
     simulation keeps its own mass, delay and controller): value for value what `run_bump`
-    gives, in one batch instead of one per scenario (a batch of 3 simulations costs ~8 us per
-    simulated step, one of 18 ~3 us). Extended scenarios run one by one."""
+    gives, in one batch instead of one per scenario (a MuJoCo batch of 3 simulations costs ~8
+    us per simulated step, one of 18 ~3 us). Extended scenarios run one by one."""
     results: list[BumpResult | None] = [None] * len(scenarios)
     groups: dict[tuple, list[int]] = {}
     for i, s in enumerate(scenarios):
