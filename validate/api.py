@@ -54,7 +54,7 @@ from validate.scenarios.random import RandomResult, run_random, single_case_scen
 from validate.sim.controllers import Controller
 from validate.sim.defaults import BUMP_TIMESTEP_S, RANDOM_N_ROADS, RANDOM_TIMESTEP_S
 from validate.sim.delay import DelayProfile
-from validate.sim.estimation import RLSMassEstimator
+from validate.sim.estimation import named_estimator
 from validate.sim.load import LoadEvent
 from validate.sim.roads import Bump, kmh_to_m_per_s
 
@@ -140,14 +140,9 @@ def _run_delay(delay_s: float | None, profile: DelayProfile | None) -> float:
 
 
 def _estimator(estimator: Any, v: Vehicle):
-    """None, "rls" (the RLS estimator on the vehicle's design range, as --mass-estimator rls)
-    or an estimator object, as given."""
-    if isinstance(estimator, str):
-        if estimator != "rls":
-            raise InputError(f"mass_estimator must be 'rls' or an estimator object, got "
-                             f"{estimator!r}")
-        return RLSMassEstimator(fallback_range=v.mass_range)
-    return estimator
+    """None, a name ("rls": the estimator of --mass-estimator rls, on the vehicle's design
+    range) or an estimator object, as given."""
+    return named_estimator(estimator, v.mass_range) if isinstance(estimator, str) else estimator
 
 
 def bump(controllers: Sequence[ControllerLike] = ("passive", "state", "output"), *,

@@ -21,13 +21,16 @@ from designer.parameters import PAPER_MASS_RANGE
 from designer.whole_car import vehicle_help
 from suite import cli, files
 from suite.errors import EXIT_OK, EXIT_VERDICT, InputError
-from validate.sim.defaults import BUMP_TIMESTEP_S, RANDOM_TIMESTEP_S  # noqa: F401 (re-exported)
+from validate.sim.defaults import (  # noqa: F401 (the time steps re-exported)
+    BUMP_TIMESTEP_S,
+    ESTIMATOR_NAMES,
+    RANDOM_TIMESTEP_S,
+)
 
 RECORDINGS_DIR = Path("recordings")
 # More seeded roads than this is a typo: the RMS over a whole road period barely depends on
 # the road (only the phases of eq. (45) are random; measured spread 1.3e-3 over 50 roads).
 MAX_RANDOM_TESTS = 100_000
-MASS_ESTIMATORS = ("rls",)
 DELAY_PROFILE_SYNTAX = ("constant (--delay-ms); sinusoidal,min_ms=A,max_ms=B,rate_hz=F; "
                         "sawtooth,min_ms=A,max_ms=B,rate_hz=F; random,min_ms=A,max_ms=B"
                         "[,hold_probability=P][,seed=S][,period_ms=T]; "
@@ -86,7 +89,7 @@ def add_scenario_arguments(p: argparse.ArgumentParser, *, default_timestep_s: fl
                               "simulate --mass (default: the true mass)")
     beyond = p.add_argument_group(
         "beyond the paper's loop (both models; every output says 'outside the certificate')")
-    beyond.add_argument("--mass-estimator", choices=MASS_ESTIMATORS, default=None,
+    beyond.add_argument("--mass-estimator", choices=ESTIMATOR_NAMES, default=None,
                         help="schedule K(alpha) on an online estimate of the sprung mass: rls, "
                              "recursive least squares with forgetting (default: none, the mass "
                              "is known)")
@@ -431,9 +434,9 @@ def mass_estimator_from_args(args: argparse.Namespace):
         raise InputError(f"give --mass-estimator {name} or --estimated-mass-kg "
                          f"{args.estimated_mass_kg:g}, not both: the estimator makes its own "
                          f"estimate")
-    from validate.sim.estimation import RLSMassEstimator
+    from validate.sim.estimation import named_estimator
 
-    return RLSMassEstimator(fallback_range=vehicle_from_args(args).mass_range)
+    return named_estimator(name, vehicle_from_args(args).mass_range)
 
 
 def load_events_from_args(args: argparse.Namespace, *, initial_mass_kg: float, duration_s: float,

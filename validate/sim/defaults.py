@@ -10,3 +10,6 @@ RANDOM_TIMESTEP_S = 1e-3
 # Section 4: "50 random tests are used to compute the expected rms values". (The paper's bump
 # and road, and each vehicle's, are designer.vehicle.ScenarioDefaults.)
 RANDOM_N_ROADS = 50
+# The online mass estimators a run can name (`--mass-estimator NAME`,
+# `validate.bump(mass_estimator=NAME)`; validate.sim.estimation.named_estimator).
+ESTIMATOR_NAMES = ("rls",)

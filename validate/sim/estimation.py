@@ -77,6 +77,7 @@ from scipy.signal import butter, sosfilt_zi
 
 from designer.parameters import PAPER_MASS_RANGE, MassRange
 from validate.errors import ScenarioError
+from validate.sim.defaults import ESTIMATOR_NAMES
 
 # Butterworth order of the band-pass: 2 gives each edge two poles, so the high-pass has the
 # two zeros at 0 Hz that remove a ramp (a load taken on gradually) as well as a step.
@@ -416,3 +417,12 @@ class KnownMassTracker:
             self._next = reached
             self._estimate = np.full(self._estimate.shape, changes[reached - 1][1])
         return self._estimate
+
+
+def named_estimator(name: str, design_range: MassRange) -> MassEstimator:
+    """The estimator called `name` with its defaults, its fallback range (the passive
+    suspension's first estimate) the vehicle's design range; ScenarioError for another name."""
+    if name != "rls":
+        raise ScenarioError(f"mass estimator must be one of {', '.join(ESTIMATOR_NAMES)}, got "
+                            f"{name!r}")
+    return RLSMassEstimator(fallback_range=design_range)
