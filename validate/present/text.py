@@ -194,17 +194,25 @@ REFERENCE_LABELS = {"sprung_accel_m_per_s2": "accel", "suspension_deflection_m":
                     "rms_sprung_accel_m_per_s2": "rms accel"}
 
 
+def _against_references(mj, lin, labels: dict[str, str], *, lead: str = "",
+                        indent: str = "") -> list[str]:
+    """One line per mass reference: each quantity of `labels` relative to the reference, on
+    MuJoCo / linear (mj, lin: the results' relative_to_references)."""
+    lin = dict(lin)
+    lines = []
+    for label, change in mj:
+        cells = ", ".join(f"{name} {relative(change[q])} / {relative(lin[label][q])}"
+                          for q, name in labels.items() if q in change)
+        lines += wrap(f"{lead}against the {label} (MuJoCo / linear): {cells}", indent=indent)
+    return lines
+
+
 def _reference_lines(result: BumpResult, controller: str) -> list[str]:
     """This run's peaks and RMS against the same bump with the mass known (MuJoCo / linear)."""
-    lines = []
-    mj = dict(result.relative_to_references(controller, "mujoco"))
-    lin = dict(result.relative_to_references(controller, "linear"))
-    for label, change in mj.items():
-        cells = ", ".join(f"{REFERENCE_LABELS[q]} {relative(v)} / {relative(lin[label][q])}"
-                          for q, v in change.items() if q in REFERENCE_LABELS
-                          and not (q == "actuator_force_n" and controller == "passive"))
-        lines += wrap(f"against the {label} (MuJoCo / linear): {cells}")
-    return lines
+    labels = {q: name for q, name in REFERENCE_LABELS.items()
+              if not (q == "actuator_force_n" and controller == "passive")}
+    return _against_references(result.relative_to_references(controller, "mujoco"),
+                               result.relative_to_references(controller, "linear"), labels)
 
 
 def bump_table(result: BumpResult) -> str:
@@ -349,15 +357,9 @@ def _random_reference_lines(result: RandomResult, controller: str, case, *,
                             indent: str) -> list[str]:
     """This run's mean RMS against the same roads with the mass known (MuJoCo / linear)."""
     where = dict(sprung_mass_kg=case.sprung_mass_kg, delay_s=case.delay_s)
-    mj = dict(result.relative_to_references(controller, "mujoco", **where))
-    lin = dict(result.relative_to_references(controller, "linear", **where))
-    lines = []
-    for label, change in mj.items():
-        cells = ", ".join(f"{name} {relative(change[q])} / {relative(lin[label][q])}"
-                          for q, name in RANDOM_REFERENCE_LABELS.items())
-        lines += wrap(f"{controller} against the {label} (MuJoCo / linear): {cells}",
-                      indent=indent)
-    return lines
+    return _against_references(result.relative_to_references(controller, "mujoco", **where),
+                               result.relative_to_references(controller, "linear", **where),
+                               RANDOM_REFERENCE_LABELS, lead=f"{controller} ", indent=indent)
 
 
 def _roads_text(reports, controller, s, *, lead_in_s: float) -> str:

@@ -205,7 +205,7 @@ def build_report(config: ReportConfig, *, runner: TaskRunner | None = None,
 
 
 def _mujoco_costs(random: RandomResult, config: ReportConfig) -> dict[str, float]:
-    """The random roads' MuJoCo time against a bare mj_step loop over as many steps, measured
+    """The random roads' MuJoCo time per step against a bare mj_step loop's, the latter measured
     now on this machine (the random roads are ~97 % of the report's simulated steps)."""
     from mjcf.quarter_car import build_model
     from validate.sim.rollout import bare_step_cost_s
