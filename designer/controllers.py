@@ -13,9 +13,10 @@ by it):
     "vertex_sprung_mass_kg" with A, B, C, D given per vertex (lists of matrices), scheduled by
     alpha(m_s) like K(alpha). A controller without states has A 0x0 (written [[]] is refused:
     give "A": [], "B": [], "C": [] and only D);
-  - "python": "class": "module:Class" (or "path/to/file.py:Class", relative to the file),
-    an object with reset() and step(t_s, y) -> u_n, for nonlinear controllers; optional
-    "C_y" (default: the whole state) and "parameters" (keyword arguments of the class).
+A data file never names code: a file of kind "python" is refused (`load_controller`), and a
+Python controller (nonlinear, or anything the two data kinds cannot say) is code the user
+names where it runs: `--python-controller PATH.py:Class` on the command line, or a class or an
+object given to the API (`python_controller`). See `PythonController`.
 Every file may record the "vehicle" it was designed for (designer.vehicle.Vehicle.record());
 designer.gains.vehicle_note decides whether it may run on another.
 
@@ -25,22 +26,31 @@ controller (and `save_controller` writes it).
 
 from __future__ import annotations
 
+import contextlib
+import copy
+import hashlib
+import importlib.util
 import math
 import os
+import signal
+import sys
+import threading
+import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from designer.errors import GainsFileError
+from designer.errors import GainsFileError, PythonLoadError
 from designer.gains import Gains, gains_from_dict, vehicle_note
 from designer.model import vertex_weights
 from designer.parameters import N_STATES
 from suite import files
-from suite.errors import InputError
+from suite.errors import ControllerError, InputError
 
-KINDS = ("static", "lti", "python")
+KINDS = ("static", "lti", "python")  # "python" only to refuse it by name
 
 
 @dataclass(frozen=True)
@@ -159,37 +169,291 @@ class LTIController:
         return out
 
 
+# -- Python controllers: code the user named, never a data file ------------------------------
+
+# What the suite calls on a Python controller object: reset() before a run, step(t_s, y) -> u [N]
+# once per control period.
+PYTHON_METHODS = ("reset", "step")
+
+
+def _load_module(path: Path, *, where: str):
+    """Run the file the user named as a module of its own, named by its path's hash (two files
+    of one name do not clash); PythonLoadError naming `where` for anything it raises."""
+    module_name = "suite_python_controller_" + hashlib.sha256(str(path).encode()).hexdigest()[:16]
+    loader = importlib.util.spec_from_file_location(module_name, path)
+    if loader is None or loader.loader is None:
+        raise PythonLoadError(f"{where}: {str(path)!r} cannot be loaded as Python")
+    module = importlib.util.module_from_spec(loader)
+    sys.modules[module_name] = module  # as importlib's recipe does (dataclasses look it up)
+    try:
+        loader.loader.exec_module(module)
+    except KeyboardInterrupt:
+        raise
+    except BaseException as exc:  # SystemExit too: the user's file ends nothing but itself
+        sys.modules.pop(module_name, None)
+        raise PythonLoadError(f"{where}: running {str(path)!r} raised "
+                              f"{type(exc).__name__}: {_first_line(exc)}") from None
+    return module
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return text[0][:200] if text else "(no message)"
+
+
+@dataclass(frozen=True)
+class FileClass:
+    """A class the user named on the command line, `PATH.py:Class`: the file (its sha256 when
+    it was named, so that a worker process that loads it again loads the same code) and the
+    class defined in it. Calling it builds one controller object. Picklable (the worker
+    processes of --workers and Dask load the file themselves)."""
+
+    path: str
+    class_name: str
+    sha256: str
+
+    def describe(self) -> str:
+        return f"{self.path}:{self.class_name}"
+
+    def load_class(self) -> type:
+        where = f"--python-controller {self.describe()!r}"
+        data = files.read_bytes(self.path, what=f"{where}: file", max_bytes=MAX_PYTHON_FILE_BYTES)
+        if hashlib.sha256(data).hexdigest() != self.sha256:
+            raise PythonLoadError(f"{where}: the file changed since it was named")
+        cached = _LOADED.get((self.path, self.sha256))
+        if cached is None:
+            module = _load_module(Path(self.path), where=where)
+            cls = getattr(module, self.class_name, None)
+            if cls is None:
+                raise PythonLoadError(f"{where}: the file defines no {self.class_name!r}")
+            if not isinstance(cls, type) or cls.__module__ != module.__name__:
+                raise PythonLoadError(f"{where}: {self.class_name!r} must be a class defined in "
+                                      f"that file, got {type(cls).__name__} "
+                                      f"{getattr(cls, '__module__', '?')}")
+            cached = _LOADED[(self.path, self.sha256)] = cls
+        return cached
+
+    def __call__(self) -> Any:
+        return _construct(self.load_class(), f"--python-controller {self.describe()!r}")
+
+
+_LOADED: dict[tuple[str, str], type] = {}
+# A controller's source is code, not data, but it is still read whole before it runs.
+MAX_PYTHON_FILE_BYTES = 1 << 20
+
+
+def _construct(cls: type, where: str) -> Any:
+    try:
+        return cls()
+    except KeyboardInterrupt:
+        raise
+    except BaseException as exc:
+        raise PythonLoadError(f"{where}: {cls.__name__}() raised {type(exc).__name__}: "
+                              f"{_first_line(exc)}") from None
+
+
+@dataclass(frozen=True)
+class ObjectCopies:
+    """Controller objects from the API: a class (called with no arguments) or an object
+    (deep-copied, so that every simulation steps its own state)."""
+
+    prototype: Any
+
+    def describe(self) -> str:
+        p = self.prototype
+        cls = p if isinstance(p, type) else type(p)
+        return f"{cls.__module__}.{cls.__qualname__}" + ("" if isinstance(p, type) else "()")
+
+    def __call__(self) -> Any:
+        if isinstance(self.prototype, type):
+            return _construct(self.prototype, f"python controller {self.describe()!r}")
+        try:
+            return copy.deepcopy(self.prototype)
+        except Exception as exc:
+            raise PythonLoadError(f"python controller {self.describe()!r}: cannot copy the object "
+                                  f"for each simulation ({type(exc).__name__}: "
+                                  f"{_first_line(exc)})") from None
+
+
 @dataclass(frozen=True)
 class PythonController:
-    """A controller in Python: `target` "module:Class" or "file.py:Class" (`base_dir` for a
-    relative file), built with `parameters`, fed y = C_y x."""
+    """A controller in Python, for what the data kinds cannot say (nonlinear laws): an object
+    with reset() and step(t_s, y) -> u [N], y = C_y x, one object per simulation, built by
+    `factory` (a `FileClass` the user named on the command line, or `ObjectCopies` of what the
+    API was given). Its class may set `name` (str) and `C_y` (p x 4; default the whole state).
+    Built by `python_controller` and `python_controller_from_arg`, which check it whole before
+    any simulation (`preflight`)."""
 
     name: str
-    target: str
+    factory: FileClass | ObjectCopies
     C_y: np.ndarray = field(default_factory=lambda: np.eye(N_STATES))
-    parameters: dict[str, Any] = field(default_factory=dict)
-    base_dir: str = "."
     extra: dict[str, Any] = field(default_factory=dict)
 
     kind = "python"
 
     def __post_init__(self) -> None:
-        module, sep, cls = self.target.partition(":")
-        if not (module and sep and cls.isidentifier()):
-            raise GainsFileError(f"class must be 'module:Class' or 'file.py:Class', got "
-                                 f"{self.target!r}")
         object.__setattr__(self, "C_y", np.atleast_2d(np.asarray(self.C_y, dtype=float)))
 
+    def new(self) -> Any:
+        """A fresh controller object (one per simulation)."""
+        return self.factory()
+
+    def preflight(self) -> None:
+        """Build one object, reset it and step it once on y = 0: every load error (exit 2) and
+        a step that does not return one finite force (ControllerError, exit 4) is found here,
+        before any simulation."""
+        obj = self.new()
+        where = f"python controller {self.name!r}, in its check before the run"
+        checked_call(obj.reset, where=where, method="reset")
+        checked_step(obj, 0.0, np.zeros(self.C_y.shape[0]), where=where)
+
     def to_json_dict(self) -> dict[str, Any]:
-        return {**self.extra, "kind": "python", "name": self.name, "class": self.target,
-                "C_y": self.C_y.tolist(), "parameters": self.parameters}
+        # Written into results for provenance; a file of kind "python" is never loaded back.
+        return {**self.extra, "kind": "python", "name": self.name,
+                "code": self.factory.describe(), "C_y": self.C_y.tolist()}
+
+
+# A step() or reset() that runs longer than this is stopped: in the main thread by SIGALRM
+# (a sleep or a Python loop is interrupted), in any other thread (a Dask worker's) when it
+# returns. A quarter-car step is microseconds; a second is a hang, not a slow controller.
+PYTHON_STEP_BUDGET_S = 1.0
+
+
+class _Overran(BaseException):
+    """Raised into a step() that overran its budget (not an Exception: a bare `except
+    Exception` in the user's code does not swallow it)."""
+
+
+@contextlib.contextmanager
+def _budget(seconds: float) -> Iterator[None]:
+    if threading.current_thread() is not threading.main_thread():
+        start = time.monotonic()
+        yield
+        if time.monotonic() - start > seconds:
+            raise _Overran
+        return
+
+    def _alarm(signum, frame):
+        raise _Overran
+
+    previous = signal.signal(signal.SIGALRM, _alarm)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def checked_call(call: Any, *args: Any, where: str, method: str) -> Any:
+    """`call(*args)` of a Python controller within its budget; ControllerError naming `where`
+    and `method` if it raises, calls sys.exit or overruns (KeyboardInterrupt passes)."""
+    try:
+        with _budget(PYTHON_STEP_BUDGET_S):
+            return call(*args)
+    except _Overran:
+        raise ControllerError(f"{where}: {method}() ran past its budget of "
+                              f"{PYTHON_STEP_BUDGET_S:g} s and was stopped") from None
+    except KeyboardInterrupt:
+        raise
+    except SystemExit as exc:
+        raise ControllerError(f"{where}: {method}() called sys.exit({exc.code!r})") from None
+    except Exception as exc:
+        raise ControllerError(f"{where}: {method}() raised {type(exc).__name__}: "
+                              f"{_first_line(exc)}") from None
+
+
+def checked_step(obj: Any, t_s: float, y: np.ndarray, *, where: str) -> float:
+    """u = obj.step(t_s, y) as one finite force [N] (an int or float, a numpy scalar or a
+    one-element array); ControllerError naming `where` and what it returned otherwise."""
+    value = checked_call(obj.step, t_s, y, where=where, method="step")
+    u = _one_force(value)
+    if u is None or not math.isfinite(u):
+        shown = repr(value) if len(repr(value)) <= 60 else repr(value)[:57] + "..."
+        raise ControllerError(f"{where}: step() returned {shown} ({type(value).__name__}), "
+                              f"not one finite force [N]")
+    return u
+
+
+def _one_force(value: Any) -> float | None:
+    if isinstance(value, bool | np.bool_):
+        return None
+    if isinstance(value, np.ndarray):
+        if value.size != 1 or value.dtype.kind not in "iuf":
+            return None
+        value = value.reshape(())[()]
+    if isinstance(value, int | float | np.integer | np.floating):
+        try:
+            return float(value)
+        except OverflowError:
+            return None
+    return None
+
+
+def _class_of(obj: Any) -> type:
+    return obj if isinstance(obj, type) else type(obj)
+
+
+def _check_methods(obj: Any, where: str) -> None:
+    cls = _class_of(obj)
+    for method in PYTHON_METHODS:
+        if not callable(getattr(cls, method, None)):
+            raise PythonLoadError(f"{where}: {cls.__name__} has no {method}() method (a Python "
+                                  f"controller has reset() and step(t_s, y) -> u)")
+
+
+def _declared(cls: Any, where: str, *, name: str | None, C_y: Any) -> tuple[str, np.ndarray]:
+    """The controller's name and C_y: the arguments, else the class's attributes, else the
+    class name and the whole state."""
+    if name is None:
+        name = getattr(cls, "name", None)
+        name = name if isinstance(name, str) and name else _class_of(cls).__name__
+    name = files.string(name, f"{where}: name")
+    if C_y is None:
+        C_y = getattr(cls, "C_y", None)
+    if C_y is None:
+        return name, np.eye(N_STATES)
+    C_y = np.asarray(C_y, dtype=object).tolist() if not isinstance(C_y, list) else C_y
+    return name, files.matrix(C_y, f"{where}: C_y", cols=N_STATES)
+
+
+def python_controller(obj: Any, *, name: str | None = None, C_y: Any = None) -> PythonController:
+    """A Python controller from the API: a class (built with no arguments for each simulation)
+    or an object (deep-copied for each), with reset() and step(t_s, y) -> u [N]. `name`
+    (default the class's `name` attribute, else its name) and `C_y` (p, 4) (default the
+    class's `C_y`, else the whole state). Checked whole (`PythonController.preflight`).
+
+    Raises PythonLoadError (an InputError) naming the controller for anything wrong."""
+    where = f"python controller {_class_of(obj).__qualname__!r}"
+    _check_methods(obj, where)
+    name, C_y = _declared(obj, where, name=name, C_y=C_y)
+    spec = PythonController(name, ObjectCopies(obj), C_y)
+    spec.preflight()
+    return spec
+
+
+def python_controller_from_arg(text: str) -> PythonController:
+    """The controller of `--python-controller PATH.py:Class`: the class defined in the file the
+    user named, checked whole (`PythonController.preflight`). PythonLoadError otherwise."""
+    where = f"--python-controller {text!r}"
+    path_text, sep, class_name = text.rpartition(":")
+    if not sep or not path_text.endswith(".py") or not class_name.isidentifier():
+        raise PythonLoadError(f"{where}: give PATH.py:Class (a class defined in a Python file)")
+    path = Path(path_text).resolve()
+    data = files.read_bytes(path, what=f"{where}: file", max_bytes=MAX_PYTHON_FILE_BYTES)
+    factory = FileClass(str(path), class_name, hashlib.sha256(data).hexdigest())
+    cls = factory.load_class()
+    _check_methods(cls, where)
+    name, C_y = _declared(cls, where, name=None, C_y=None)
+    spec = PythonController(name, factory, C_y)
+    spec.preflight()
+    return spec
 
 
 Controller = Gains | LTIController | PythonController
 
 
-def controller_from_dict(data: Any, *, source: str, default_name: str,
-                         base_dir: str = ".") -> Controller:
+def controller_from_dict(data: Any, *, source: str, default_name: str) -> Controller:
     """A controller of any kind from a parsed file; GainsFileError naming `source` and the
     field for anything wrong."""
     if not isinstance(data, dict):
@@ -204,15 +468,9 @@ def controller_from_dict(data: Any, *, source: str, default_name: str,
         name = files.string(data.get("name", default_name), f"{source}: name")
         extra = {k: v for k, v in data.items() if k in ("vehicle", "provenance", "source")}
         if kind == "python":
-            if "class" not in data:
-                raise InputError(f"{source}: missing key 'class' (module:Class)")
-            C_y = (files.matrix(data["C_y"], f"{source}: C_y", cols=N_STATES)
-                   if "C_y" in data else np.eye(N_STATES))
-            parameters = data.get("parameters", {})
-            if not isinstance(parameters, dict):
-                raise InputError(f"{source}: parameters must be an object, got {parameters!r}")
-            return PythonController(name, files.string(data["class"], f"{source}: class"),
-                                    C_y, parameters, base_dir, extra)
+            raise InputError(f"{source}: kind 'python' names code, and a data file never runs "
+                             f"code; name the class yourself: --python-controller PATH.py:Class "
+                             f"(or pass the class to the API)")
         missing = [k for k in ("C_y", "A", "B", "C", "D", "dt_s") if k not in data]
         if missing:
             raise InputError(f"{source}: missing key(s) {', '.join(missing)} of an lti controller")
@@ -266,8 +524,7 @@ def load_controller(path: str | os.PathLike) -> Controller:
     except InputError as exc:
         raise GainsFileError(str(exc)) from None
     return controller_from_dict(data, source=f"controller file {str(path)!r}",
-                                default_name=Path(path).stem,
-                                base_dir=str(Path(path).resolve().parent))
+                                default_name=Path(path).stem)
 
 
 def save_controller(controller: Controller, path: str | os.PathLike) -> None:

@@ -13,6 +13,11 @@ class GainsFileError(InputError):
     """A gains file that is missing, not JSON, of the wrong shape, or for another vehicle."""
 
 
+class PythonLoadError(InputError):
+    """A Python controller the user named that cannot be loaded or built: not a class defined
+    in the named file, no reset()/step(), its file or constructor raising."""
+
+
 class SettingsError(InputError):
     """A search setting that makes no sense (a population of 1, a mutation rate above 1)."""
 

@@ -173,7 +173,9 @@ def vehicle_note(gains: Gains, vehicle, *, allow_foreign: bool = False,
     `allow_foreign` a note that says so."""
     record = gains.extra.get("vehicle")
     if record is None:
-        return (f"gains {gains.name!r} record no vehicle: run on {vehicle.name!r} as given, "
+        what = "gains" if isinstance(gains, Gains) else "controller"
+        verb = "record" if isinstance(gains, Gains) else "records"
+        return (f"{what} {gains.name!r} {verb} no vehicle: run on {vehicle.name!r} as given, "
                 f"without a design for it")
     if record["sha256"] == vehicle.digest:
         return None

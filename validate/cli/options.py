@@ -158,11 +158,21 @@ def runner_from_args(args: argparse.Namespace):
 
 
 def add_gains_argument(p: argparse.ArgumentParser) -> None:
-    """--gains FILE, repeatable: controller files of any kind."""
+    """--gains FILE and --python-controller PATH.py:Class, repeatable: controllers as data
+    files, and as code the user names (a data file never runs code)."""
     p.add_argument("--gains", action="append", default=[], metavar="FILE",
-                   help="a controller file (static gains, lti or python; repeatable): static "
+                   help="a controller file (static gains or lti; repeatable): static "
                         "gains take the place of the built-in of their feedback kind, others "
                         "are added; each result is named by the file")
+    add_python_controller_argument(p)
+
+
+def add_python_controller_argument(p: argparse.ArgumentParser) -> None:
+    """--python-controller PATH.py:Class, repeatable."""
+    p.add_argument("--python-controller", action="append", default=[], metavar="PATH.py:Class",
+                   help="run the class Class defined in the Python file PATH.py as a controller "
+                        "(reset(), step(t_s, y) -> u [N]; repeatable). This runs that file's "
+                        "code: name only files you trust")
 
 
 def add_output_arguments(p: argparse.ArgumentParser) -> None:
@@ -237,19 +247,29 @@ def effects_from_args(args: argparse.Namespace, car):
     return effects, estimate
 
 
-def load_controller_files(paths: Sequence[str | Path], vehicle, *, allow_foreign: bool
-                          ) -> list[tuple[object, str | None]]:
-    """Every --gains file (a controller of any kind), read and checked: scheduled vertices
-    spanning the vehicle's design range, designed for this vehicle (or allowed, or recording
-    none); each with the note its tables must carry."""
-    from designer.controllers import controller_note, load_controller
+def load_controller_files(paths: Sequence[str | Path], vehicle, *, allow_foreign: bool,
+                          python: Sequence[str] = ()) -> list[tuple[object, str | None]]:
+    """Every --gains file (static or lti), read and checked: scheduled vertices spanning the
+    vehicle's design range, designed for this vehicle (or allowed, or recording none); then
+    every --python-controller, loaded and checked whole; each with the note its tables must
+    carry."""
+    from designer.controllers import controller_note, load_controller, python_controller_from_arg
 
     loaded = []
     for path in paths:
         spec = load_controller(path)
         loaded.append((spec, controller_note(spec, vehicle, allow_foreign=allow_foreign,
                                              source=f"controller file {str(path)!r}")))
+    for text in python:
+        spec = python_controller_from_arg(text)
+        loaded.append((spec, controller_note(spec, vehicle, allow_foreign=allow_foreign,
+                                             source=f"--python-controller {text!r}")))
     return loaded
+
+
+def python_controller_args(args: argparse.Namespace) -> list[str]:
+    """The --python-controller values of a command (none where it has no such option)."""
+    return list(getattr(args, "python_controller", None) or [])
 
 
 def controllers_from_args(args: argparse.Namespace, selection: str | None = None, *,
@@ -259,7 +279,8 @@ def controllers_from_args(args: argparse.Namespace, selection: str | None = None
     from validate.sim.controllers import Controller, select_controllers
 
     vehicle = vehicle_from_args(args)
-    files_ = load_controller_files(args.gains, vehicle, allow_foreign=args.allow_foreign_gains)
+    files_ = load_controller_files(args.gains, vehicle, allow_foreign=args.allow_foreign_gains,
+                                   python=python_controller_args(args))
     notes = {id(spec): note for spec, note in files_}
     if selection is None:
         selection = args.controller or ("all" if vehicle.is_paper else "passive")
@@ -491,7 +512,7 @@ def versions() -> dict[str, str]:
 
 def recording_path(args: argparse.Namespace, default_name: str) -> Path | None:
     """Where the recording goes: --recording, or recordings/NAME (the folder created if
-    missing); None with --no-recording."""
+    missing; NAME made safe by `suite.files.safe_file_name`); None with --no-recording."""
     if args.no_recording:
         return None
     if args.recording is not None:
@@ -504,7 +525,8 @@ def recording_path(args: argparse.Namespace, default_name: str) -> Path | None:
     except OSError as exc:
         raise InputError(f"cannot create the default recordings folder {str(RECORDINGS_DIR)!r}: "
                          f"{exc.strerror or exc} (give --recording FILE or --no-recording)") from None
-    return RECORDINGS_DIR / default_name
+    # the name holds names from files (controllers, vehicle, load case): made safe here
+    return files.path_in(RECORDINGS_DIR, default_name.removesuffix(".rrd"), ".rrd")
 
 
 def check_outputs(args: argparse.Namespace, *, recording: Path | None) -> None:
@@ -519,7 +541,8 @@ def check_outputs(args: argparse.Namespace, *, recording: Path | None) -> None:
 
 def input_files(args: argparse.Namespace) -> dict[str, list]:
     """The files a command reads, by option (outputs must differ from all of them)."""
-    inputs = {"--gains": list(getattr(args, "gains", []))}
+    inputs = {"--gains": list(getattr(args, "gains", [])),
+              "--python-controller": [t.rpartition(":")[0] for t in python_controller_args(args)]}
     if getattr(args, "vehicle", None) and Path(args.vehicle).exists():
         inputs["--vehicle"] = [args.vehicle]
     return inputs

@@ -129,7 +129,8 @@ def controllers_from_args(args: argparse.Namespace, car: WholeCar):
     notes: dict[int, list[str]] = {}
     specs: list = []
     for v in vehicles.values():
-        loaded = options.load_controller_files(getattr(args, "gains", []), v, allow_foreign=allow)
+        loaded = options.load_controller_files(getattr(args, "gains", []), v, allow_foreign=allow,
+                                               python=options.python_controller_args(args))
         if not specs:
             specs = [spec for spec, _ in loaded]
         for k, (_, note) in enumerate(loaded):

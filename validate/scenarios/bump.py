@@ -44,7 +44,7 @@ from validate.scenarios.loop_report import (
 )
 from validate.sim import budget
 from validate.sim.batch import rollout_linear_batch, rollout_mujoco_batch
-from validate.sim.controllers import ControlLaw, Controller
+from validate.sim.controllers import ControlLaw, Controller, check_controllers
 from validate.sim.delay import DelayProfile
 from validate.sim.estimation import MassEstimator
 from validate.sim.load import LoadEvent
@@ -86,6 +86,8 @@ class BumpScenario(BeyondThePaperLoop):
         budget.check_resolved("the bump", self.bump.duration_s, self.timestep_s)
         steps = budget.check_steps("the bump", self.duration_s, self.timestep_s)
         budget.check_total("the bump", 2 * len(self.controllers), steps)
+        check_controllers(self.controllers, timestep_s=self.timestep_s,
+                          sprung_mass_kg=self.scheduling_mass_kg)
         object.__setattr__(self, "load_events", tuple(self.load_events))
         check_extensions(delay_profile=self.delay_profile, mass_estimator=self.mass_estimator,
                          load_events=self.load_events, delay_s=self.delay_s,
@@ -293,8 +295,9 @@ def _batched_outcomes(scenarios: Sequence[BumpScenario], progress: Callable[[str
         car, d = scenario.car, int(steps[j])
         failed = {m: b.diverged[j] and b.diverged[j].replace(
             "rollout", f"rollout of {controller.name!r}", 1) for m, b in batches.items()}
-        if failed["linear"]:
-            out[i].append(Outcome(controller, None, None, None, failed["linear"]))
+        if failed["linear"]:  # both reasons when both diverged (MuJoCo's own words in its)
+            out[i].append(Outcome(controller, None, None, None, "; ".join(
+                r for r in (failed["linear"], failed["mujoco"]) if r)))
             continue
         linear = batches["linear"].trajectory(j, controller=controller.name)
         if failed["mujoco"]:  # as the single rollouts: the linear run is kept

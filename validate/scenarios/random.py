@@ -74,7 +74,7 @@ from validate.scenarios.loop_report import (
 )
 from validate.sim import budget
 from validate.sim.batch import DEFAULT_CHUNK_SIMS, rollout_linear_batch, rollout_mujoco_batch
-from validate.sim.controllers import ControlLaw, Controller
+from validate.sim.controllers import ControlLaw, Controller, check_controllers
 from validate.sim.defaults import RANDOM_N_ROADS, RANDOM_TIMESTEP_S
 from validate.sim.delay import DelayProfile
 from validate.sim.estimation import KnownMass, MassEstimator
@@ -153,6 +153,8 @@ class RandomScenario(BeyondThePaperLoop):
         simulations = 2 * self.n_roads * sum(len(self.delays_of(c)) for c in self.controllers
                                              ) * len(self.sprung_masses_kg)
         budget.check_total("the random roads", simulations, steps, roads_held=self.n_roads)
+        check_controllers(self.controllers, timestep_s=self.timestep_s,
+                          sprung_mass_kg=self.estimated_mass_kg or self.sprung_masses_kg[0])
         object.__setattr__(self, "load_events", tuple(self.load_events))
         window_steps = int(round(self.window_s / self.timestep_s))
         for d in self.delays_s or (0.0,):

@@ -50,7 +50,7 @@ from validate.scenarios.random import (
 )
 from validate.sim import budget
 from validate.sim.batch import DEFAULT_CHUNK_SIMS, rollout_linear_batch, rollout_mujoco_batch
-from validate.sim.controllers import ControlLaw, Controller
+from validate.sim.controllers import ControlLaw, Controller, check_controllers
 from validate.sim.defaults import RANDOM_TIMESTEP_S
 from validate.sim.roads import kmh_to_m_per_s
 from validate.sim.rollout import delay_steps, rollout_linear, rollout_mujoco
@@ -173,6 +173,8 @@ class WholeCarBumpScenario(_ScheduledCorners):
         per_controller = 2 * n_c + (2 * n_c if self.compare_quarter_car else 0)
         budget.check_total("the whole-car bump", per_controller * len(self.controllers), steps,
                            roads_held=n_c)
+        check_controllers(self.controllers, timestep_s=self.timestep_s,
+                          sprung_mass_kg=self.schedule[0].scheduled_mass_kg)
 
     @property
     def duration_s(self) -> float:
@@ -485,6 +487,8 @@ class WholeCarRandomScenario(_ScheduledCorners):
         per_road = sum(2 * n_c * (2 if self.compare_quarter_car else 1) for _ in self.controllers)
         budget.check_total("the whole-car random roads", per_road * self.n_roads, steps,
                            roads_held=n_c * self.n_roads)
+        check_controllers(self.controllers, timestep_s=self.timestep_s,
+                          sprung_mass_kg=self.schedule[0].scheduled_mass_kg)
 
     @property
     def track_width_m(self) -> float:

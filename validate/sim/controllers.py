@@ -10,7 +10,9 @@ controllers are one discrete-time form (a static gain is a controller of order 0
   u_k = C_d x_c,k + D_d y_k,  x_c,k+1 = A_d x_c,k + B_d y_k,  y_k = C_y x_k,
 updated every control period (a whole number of simulation steps) and held between updates;
 a continuous-time controller is discretised exactly (zero-order hold) at its control period.
-Python controllers are stepped one object per simulation.
+Python controllers are stepped one object per simulation, each step checked
+(designer.controllers.checked_step: one finite force within its time budget, or a
+ControllerError naming the controller, the step and what it returned).
 
 Time-varying scheduling (an online mass estimate, `validate.sim.loop`):
 `ControlLaw.set_scheduling_mass(m)` re-schedules every static and every scheduled linear
@@ -24,18 +26,19 @@ re-scheduled runs exactly as before, and `reset()` restores the masses it was bu
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
-import math
-import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from scipy.linalg import expm
 
-from designer.controllers import LTIController, PythonController, StateSpace
+from designer.controllers import (
+    LTIController,
+    PythonController,
+    StateSpace,
+    checked_call,
+    checked_step,
+)
 from designer.gains import Gains, paper_gains
 from designer.parameters import N_STATES
 from suite.errors import InputError
@@ -172,32 +175,17 @@ def _discrete(c: Controller, mass_kg: float, timestep_s: float) -> tuple[StateSp
     return StateSpace(ss.A, ss.B @ lti.C_y, ss.C, ss.D @ lti.C_y), steps
 
 
-def _python_object(spec: PythonController):
-    module_name, _, class_name = spec.target.partition(":")
-    try:
-        if module_name.endswith(".py"):
-            path = Path(spec.base_dir, module_name).resolve()
-            loader = importlib.util.spec_from_file_location(f"controller_{path.stem}", path)
-            if loader is None or not path.is_file():
-                raise InputError(f"python controller {spec.name!r}: no file {str(path)!r}")
-            module = importlib.util.module_from_spec(loader)
-            sys.modules.setdefault(loader.name, module)
-            loader.loader.exec_module(module)
+def check_controllers(controllers: Sequence[Controller], *, timestep_s: float,
+                      sprung_mass_kg: float) -> None:
+    """Every controller checked whole before any simulation: a linear controller's control
+    period in whole steps of `timestep_s` (InputError), a Python controller built, reset and
+    stepped once (load errors InputError, a bad step ControllerError). The scenarios call it
+    in their own checks, so the command line and the API refuse the same things up front."""
+    for c in controllers:
+        if c.is_linear:
+            _discrete(c, sprung_mass_kg, timestep_s)
         else:
-            module = importlib.import_module(module_name)
-        cls = getattr(module, class_name)
-    except (ImportError, AttributeError, SyntaxError) as exc:
-        raise InputError(f"python controller {spec.name!r}: cannot load {spec.target!r} "
-                         f"({type(exc).__name__}: {exc})") from None
-    try:
-        obj = cls(**spec.parameters)
-    except TypeError as exc:
-        raise InputError(f"python controller {spec.name!r}: {class_name}(**parameters) "
-                         f"failed: {exc}") from None
-    for method in ("reset", "step"):
-        if not callable(getattr(obj, method, None)):
-            raise InputError(f"python controller {spec.name!r}: {class_name} has no {method}()")
-    return obj
+            c.spec.preflight()
 
 
 class ControlLaw:
@@ -227,7 +215,7 @@ class ControlLaw:
             self._C[i, :m], self._D[i] = ss.C[0], ss.D[0]
             self._period[i] = steps
         self._C_y = {i: controllers[i].spec.C_y for i in self._python}
-        self._objects = {i: _python_object(controllers[i].spec) for i in self._python}
+        self._objects = {i: controllers[i].spec.new() for i in self._python}
         self._every_step = bool(np.all(self._period == 1))
         self._timestep_s = timestep_s
         self._masses0 = np.array(scheduling_masses_kg, dtype=float).reshape(nsim)
@@ -314,8 +302,9 @@ class ControlLaw:
             self._schedule = None
         self._xc = np.zeros((self.nsim, self._order))
         self._held = np.zeros(self.nsim)
-        for obj in self._objects.values():
-            obj.reset()
+        for i, obj in self._objects.items():
+            checked_call(obj.reset, where=f"python controller {self.controllers[i].name!r}",
+                         method="reset")
 
     def command(self, k: int, t_s: float, x: np.ndarray) -> np.ndarray:
         """The commands u_k (nsim,) for the states x_k (nsim, 4) at step k, time t_s."""
@@ -333,10 +322,9 @@ class ControlLaw:
         u = np.where(update, u_new, u)
         for i in self._python:
             if update[i]:
-                value = self._objects[i].step(t_s, self._C_y[i] @ x[i])
-                u[i] = float(value)
-                if not math.isfinite(u[i]):
-                    u[i] = math.nan  # the rollout's divergence check reports it
+                where = (f"python controller {self.controllers[i].name!r} at step {k} "
+                         f"(t = {t_s:.6g} s)")
+                u[i] = checked_step(self._objects[i], t_s, self._C_y[i] @ x[i], where=where)
         self._held = u
         return u
 
