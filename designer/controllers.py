@@ -93,6 +93,9 @@ def _matrix(value: Any, where: str, *, rows: int | None = None, cols: int | None
 
 def _state_space(data: dict, where: str, *, inputs: int) -> StateSpace:
     D = files.matrix(data["D"], f"{where} D", rows=1, cols=inputs)
+    if isinstance(data["A"], list) and len(data["A"]) > MAX_LTI_ORDER:
+        raise InputError(f"{where} A has {len(data['A'])} rows: over the cap of {MAX_LTI_ORDER} "
+                         f"controller states")
     A = _matrix(data["A"], f"{where} A")
     n = A.shape[0]
     if A.shape != (n, n):
@@ -100,6 +103,12 @@ def _state_space(data: dict, where: str, *, inputs: int) -> StateSpace:
     B = _matrix(data["B"], f"{where} B", rows=n, cols=inputs) if n else np.zeros((0, inputs))
     C = _matrix(data["C"], f"{where} C", rows=1, cols=n) if n else np.zeros((1, 0))
     return StateSpace(A, B, C, D)
+
+
+# The largest lti controller the suite runs: synthesised suspension controllers have the
+# plant's 4 states plus their weights' (tens at most); a 300-state controller under the 1 MiB
+# file cap would take minutes per bump on both models.
+MAX_LTI_ORDER = 64
 
 
 @dataclass(frozen=True)
@@ -118,6 +127,11 @@ class LTIController:
     kind = "lti"
 
     def __post_init__(self) -> None:
+        if self.systems and self.systems[0].order > MAX_LTI_ORDER:
+            raise GainsFileError(f"controller {self.name!r} has {self.systems[0].order} states, "
+                                 f"over the cap of {MAX_LTI_ORDER} (the work per step grows as "
+                                 f"the square of the order; reduce it, e.g. by balanced "
+                                 f"truncation)")
         C_y = np.atleast_2d(np.asarray(self.C_y, dtype=float))
         if C_y.shape[1] != N_STATES or not np.all(np.isfinite(C_y)) or not np.any(C_y):
             raise GainsFileError(f"C_y must be a finite, non-zero p x {N_STATES} matrix, "

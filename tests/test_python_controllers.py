@@ -281,3 +281,34 @@ def test_sys_exit_in_step_does_not_end_the_process_with_exit_0(code_dir, tmp_pat
                           capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert done.returncode == EXIT_CONTROLLER_FAILED, done.stderr
     assert "sys.exit(0)" in done.stderr and done.stdout == ""
+
+
+# -- 3. every controller file checked whole before the work -----------------------------------
+
+def _lti(name, n_states, **extra):
+    n = n_states
+    return {"kind": "lti", "name": name, "C_y": np.eye(4).tolist(),
+            "A": (-np.eye(n)).tolist() if n else [], "B": np.zeros((n, 4)).tolist() if n else [],
+            "C": np.zeros((1, n)).tolist() if n else [], "D": [[0, 0, -1000.0, 0]], "dt_s": None,
+            **extra}
+
+
+@pytest.mark.parametrize("spec, needle", [
+    (_lti("huge", 300), "A has 300 rows: over the cap of 64 controller states"),
+    (_lti("odd-period", 0, control_period_s=0.00015), "is not a whole number of time steps"),
+])
+@pytest.mark.parametrize("command", ["bump", "random"])
+def test_a_controller_file_that_cannot_run_is_refused_before_any_simulation(
+        tmp_path, spec, needle, command, capsys):
+    path = tmp_path / "c.json"
+    path.write_text(json.dumps(spec))
+    argv = [command, "--mass", "256", "--controller", "passive", "--no-recording",
+            "--gains", str(path)]
+    if command == "random":
+        argv += ["--tests", "1"]
+    code = validate_main(argv)
+    out, err = capsys.readouterr()
+    assert code == EXIT_BAD_INPUT and out == "", err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], err  # no progress line: the passive roads
+    # did not run first
