@@ -8,59 +8,167 @@ with the same checks: gains designed for another vehicle are refused unless
     cert.is_feasible, cert.gamma1
     result = designer.design(vehicle="ctms-bus", feedback="state")
     designer.save_controller(result.gains, "bus-state.json")
+
+Every argument is checked before any work (suite.checks): a wrong type or value raises an
+InputError naming the keyword and the value, a `designer.errors.ParameterError` for a
+parameter and a `designer.errors.GainsFileError` for a controller or gains argument (both
+are InputErrors). A number is an int or a float (numpy scalars too), never a boolean or a
+string; a matrix is nested lists or an array of finite numbers.
 """
 
 from __future__ import annotations
 
 import os
+from importlib import resources
 from typing import Any
 
-from designer.controllers import (
-    LTIController,
-    PythonController,
-    controller_note,
-    exact_grid_of,
-    load_controller,
-    lti_from_control,
-    save_controller,
-)
-from designer.errors import ParameterError
-from designer.gains import Gains, paper_gains
-from designer.model import plant
-from designer.parameters import DEFAULT_GAMMA2
-from designer.vehicle import Vehicle, load_vehicle, preset_names
+import numpy as np
+
+import designer.controllers as _controllers
+import designer.gains as _gains
+import designer.model as _model
+import designer.vehicle as _vehicle
+from designer.controllers import LTIController, PythonController, controller_note, exact_grid_of
+from designer.errors import ExecutorError, GainsFileError, ParameterError
+from designer.gains import Gains
+from designer.parameters import DEFAULT_GAMMA2, N_STATES, QuarterCar
+from designer.vehicle import Vehicle
+from suite import checks, files
+from suite.errors import InputError
 
 __all__ = ["certify", "design", "exact_analysis", "load_vehicle", "preset_names", "Vehicle", "plant",
            "Gains", "LTIController", "PythonController", "paper_gains", "load_controller",
-           "save_controller", "lti_from_control"]
+           "save_controller", "lti_from_control", "python_controller"]
+
+SPECS = (Gains, LTIController, PythonController)
+VEHICLE_LIKE = "a preset name, the path of a vehicle file or a designer.Vehicle"
 
 
-def _as_vehicle(vehicle: str | os.PathLike | Vehicle | None) -> Vehicle:
-    return vehicle if isinstance(vehicle, Vehicle) else load_vehicle(
-        None if vehicle is None else str(vehicle))
+def vehicle_of(value: Any, *, keyword: str = "vehicle",
+               error: type[InputError] = ParameterError) -> Vehicle:
+    """The vehicle a `vehicle=` argument names: None (the paper's), a preset name, a vehicle
+    TOML file or a Vehicle. `error` (naming `keyword`) for another type, or a name that is
+    neither a preset nor a file; a vehicle file's own errors name the file and the key."""
+    if isinstance(value, Vehicle):
+        return value
+    if value is None:
+        return _vehicle.load_vehicle(None)
+    if not checks.is_path(value):
+        raise error(f"{keyword} must be {VEHICLE_LIKE}, or None, got {checks.show(value)}")
+    text = checks.path(keyword, value, error=error)
+    text = os.fspath(text)
+    is_preset_file = ("/" not in text and "\\" not in text and not text.startswith(".")
+                      and resources.files(_vehicle.PRESET_PACKAGE).joinpath(f"{text}.toml").is_file())
+    if not is_preset_file and not os.path.exists(text):
+        raise error(f"{keyword} {text!r} is neither a preset "
+                    f"({', '.join(_vehicle.preset_names())}) nor a vehicle file")
+    return _vehicle.load_vehicle(text)
 
 
-def _as_controller(spec: Any) -> Any:
-    return load_controller(spec) if isinstance(spec, str | os.PathLike) else spec
+def spec_of(value: Any, *, keyword: str, kinds: tuple[type, ...] = SPECS,
+            what: str = "a controller object (Gains, LTIController, PythonController) or the "
+                        "path of a controller file") -> Any:
+    """A controller spec given as an object of `kinds` or the path of a file (loaded and
+    checked whole); GainsFileError naming `keyword` otherwise."""
+    if isinstance(value, kinds):
+        return value
+    if checks.is_path(value):
+        return _controllers.load_controller(checks.path(keyword, value, error=GainsFileError))
+    raise GainsFileError(f"{keyword} must be {what}, got {checks.show(value)}")
+
+
+def control_system(system: Any, *, n_inputs: int, keyword: str = "system") -> Any:
+    """A python-control StateSpace or TransferFunction checked as a controller from
+    `n_inputs` measurements to one force, as a StateSpace: proper (no more zeros than poles),
+    a time base that is 0 or None (continuous) or a sample time [s] > 0 (`dt=True`, an
+    unspecified sample time, is refused), finite matrices. GainsFileError naming `keyword`."""
+    import control
+
+    if not isinstance(system, control.StateSpace | control.TransferFunction):
+        raise GainsFileError(f"{keyword} must be a python-control StateSpace or "
+                             f"TransferFunction, got {checks.show(system)}")
+    dt = system.dt
+    if dt is not None and not (checks.is_number(dt) and (dt == 0 or 0 < dt < np.inf)):
+        hint = (" (dt=True is a discrete system of unspecified sample time: give the sample "
+                "time in seconds)" if dt is True else "")
+        raise GainsFileError(f"{keyword}.dt must be 0 or None (continuous time) or a sample time "
+                             f"[s] > 0, got {checks.show(dt)}{hint}")
+    if isinstance(system, control.TransferFunction):
+        num, den = (getattr(system, f"{k}_list", None) or getattr(system, k) for k in ("num", "den"))
+        for i in range(system.noutputs):
+            for j in range(system.ninputs):
+                n, d = (np.trim_zeros(np.atleast_1d(np.asarray(p[i][j], dtype=float)), "f")
+                        for p in (num, den))
+                if not (np.all(np.isfinite(n)) and np.all(np.isfinite(d))):
+                    raise GainsFileError(f"{keyword}: the coefficients of input {j} must be finite")
+                if len(n) > len(d):
+                    raise GainsFileError(
+                        f"{keyword} is improper (more zeros than poles): input {j} has a numerator "
+                        f"of degree {len(n) - 1} over a denominator of degree {len(d) - 1}; a "
+                        f"controller must be proper (add poles, e.g. a filter 1/(tau s + 1))")
+        system = control.ss(system)
+    if system.noutputs != 1 or system.ninputs != n_inputs:
+        raise GainsFileError(f"{keyword} must map {n_inputs} measurements (the rows of C_y) to one "
+                             f"force, got {system.ninputs} inputs and {system.noutputs} outputs")
+    for name in "ABCD":
+        if not np.all(np.isfinite(np.asarray(getattr(system, name), dtype=float))):
+            raise GainsFileError(f"{keyword}: its matrix {name} must be finite")
+    return system
+
+
+def measurement(value: Any, *, keyword: str, error: type[InputError] = ParameterError
+                ) -> np.ndarray | None:
+    """None, or a measurement matrix (p, 4) of finite numbers, not all zeros."""
+    if value is None:
+        return None
+    return checks.matrix(keyword, value, cols=N_STATES, nonzero=True, error=error)
 
 
 def certify(gains: Gains | str | os.PathLike, *, vehicle: str | os.PathLike | Vehicle | None = None,
             gamma2: float = DEFAULT_GAMMA2, delay_bound_s: float | None = None,
             allow_foreign_gains: bool = False):
-    """`designer certify`: the LMI certificate (31)-(40) of static gains (a Gains or a gains
-    file) on the vehicle (default the paper's) at `gamma2` and the delay bound (default the
-    vehicle's), checked against exact analysis; returns a designer.lmi.Certificate (its
-    `detail["exact_grid"]` the exact analysis). A controller of another kind: ParameterError
-    (use `exact_analysis`)."""
+    """`designer certify`: the LMI certificate (31)-(40) of static gains on the vehicle at
+    `gamma2` and the delay bound, checked against exact analysis.
+
+    Parameters
+    ----------
+    gains : Gains, str or os.PathLike
+        Static gains K(alpha): a designer.Gains or the path of a gains file.
+    vehicle : str, os.PathLike, Vehicle or None
+        A preset name, a vehicle file or a Vehicle (default None: the paper's).
+    gamma2 : float
+        The GH2 bound gamma_2 of eq. (38) [-], finite and > 0.
+    delay_bound_s : float or None
+        The delay bound tau_bar [s], finite and > 0 (default None: the vehicle's).
+    allow_foreign_gains : bool
+        Certify gains designed for another vehicle (default False: refused).
+
+    Returns
+    -------
+    designer.lmi.Certificate
+        Its `detail["exact_grid"]` is the exact analysis.
+
+    Raises
+    ------
+    InputError
+        Before any solve: GainsFileError for `gains` (another type, a bad file, foreign gains),
+        ParameterError for the other arguments and for a controller of another kind than static
+        gains (use `exact_analysis`).
+    """
     from designer.lmi import certify as lmi_certify
 
-    v = _as_vehicle(vehicle)
-    spec = _as_controller(gains)
+    gamma2 = checks.number("gamma2", gamma2, positive=True, error=ParameterError)
+    delay_bound_s = checks.optional_number("delay_bound_s", delay_bound_s, positive=True,
+                                           error=ParameterError)
+    allow = checks.boolean("allow_foreign_gains", allow_foreign_gains, error=ParameterError)
+    v = vehicle_of(vehicle)
+    spec = spec_of(gains, keyword="gains",
+                   what="a designer.Gains or the path of a gains file")
     if not isinstance(spec, Gains):
-        raise ParameterError(f"{spec.name!r} is a {spec.kind} controller: the LMI certificate of "
-                             f"(31)-(40) is for static gains K(alpha) only (exact_analysis "
-                             f"applies to continuous linear controllers)")
-    controller_note(spec, v, allow_foreign=allow_foreign_gains, source=f"gains {spec.name!r}",
+        raise ParameterError(f"gains {spec.name!r} is a {spec.kind} controller: the LMI "
+                             f"certificate of (31)-(40) is for static gains K(alpha) only "
+                             f"(exact_analysis applies to continuous linear controllers)")
+    controller_note(spec, v, allow_foreign=allow, source=f"gains {spec.name!r}",
                     allow_flag="allow_foreign_gains=True")
     return lmi_certify(spec, gamma2=gamma2, car=v.car,
                        delay_bound_s=v.delay_bound_s if delay_bound_s is None else delay_bound_s)
@@ -69,11 +177,32 @@ def certify(gains: Gains | str | os.PathLike, *, vehicle: str | os.PathLike | Ve
 def exact_analysis(controller: Any, *, vehicle: str | os.PathLike | Vehicle | None = None,
                    delay_bound_s: float | None = None):
     """Exact H-inf norm, spectral abscissa, delay margin and every stability interval of the
-    delayed loop of any static or continuous linear controller (a spec or a file) over the
-    vehicle's mass range and delays up to the bound (designer.exact.ExactGrid); None for a
-    discrete or Python controller."""
-    v = _as_vehicle(vehicle)
-    return exact_grid_of(_as_controller(controller), v.car, v.mass_range,
+    delayed loop over the vehicle's mass range and delays up to the bound.
+
+    Parameters
+    ----------
+    controller : Gains, LTIController, PythonController, str or os.PathLike
+        A static or linear controller, or the path of a controller file.
+    vehicle : str, os.PathLike, Vehicle or None
+        A preset name, a vehicle file or a Vehicle (default None: the paper's).
+    delay_bound_s : float or None
+        The largest delay analysed [s], finite and > 0 (default None: the vehicle's bound).
+
+    Returns
+    -------
+    designer.exact.ExactGrid or None
+        None for a discrete or a Python controller (no continuous-time loop).
+
+    Raises
+    ------
+    InputError
+        Before any analysis: GainsFileError for `controller`, ParameterError for the others.
+    """
+    delay_bound_s = checks.optional_number("delay_bound_s", delay_bound_s, positive=True,
+                                           error=ParameterError)
+    v = vehicle_of(vehicle)
+    spec = spec_of(controller, keyword="controller")
+    return exact_grid_of(spec, v.car, v.mass_range,
                          v.delay_bound_s if delay_bound_s is None else delay_bound_s)
 
 
@@ -81,21 +210,276 @@ def design(*, vehicle: str | os.PathLike | Vehicle | None = None, feedback: str 
            C: Any = None, method: str = "fast", gamma2: float = DEFAULT_GAMMA2, seed: int = 0,
            settings: Any = None, n_workers: int | None = None, scheduler: str | None = None,
            progress: bool = True):
-    """`designer design`: gains K_i minimising the certified gamma_1 for the vehicle
-    (default the paper's) by `method` ("fast" CMA-ES or the paper's "ga"), for `feedback`
-    ("state" or the paper's "output") or a measurement matrix C (n x 4); returns a
-    designer.search.DesignResult whose `gains` record the vehicle."""
-    from designer.search import FEEDBACK_C, DesignCase, Progress
+    """`designer design`: gains K_i minimising the certified gamma_1 for the vehicle.
+
+    Parameters
+    ----------
+    vehicle : str, os.PathLike, Vehicle or None
+        A preset name, a vehicle file or a Vehicle (default None: the paper's).
+    feedback : str
+        "state" or the paper's "output"; used when `C` is None.
+    C : array_like or None
+        A measurement matrix y = C x (n x 4, 1 <= n <= 4, finite, not all zeros) instead of
+        `feedback`.
+    method : str
+        "fast" (CMA-ES) or the paper's "ga".
+    gamma2 : float
+        The GH2 bound gamma_2 of eq. (38) [-], finite and > 0.
+    seed : int
+        The one seed of the whole search, an integer >= 0.
+    settings : designer.search.FastSettings, designer.ga.GASettings or None
+        The search settings of `method` (default None: its defaults).
+    n_workers : int or None
+        Local worker processes, 1 to 256 (default None: all cores; 1 runs in-process).
+    scheduler : str or None
+        A Dask scheduler address tcp://HOST:PORT (default None: local processes).
+    progress : bool
+        Print progress lines on stderr.
+
+    Returns
+    -------
+    designer.search.DesignResult
+        Its `gains` record the vehicle.
+
+    Raises
+    ------
+    InputError
+        Before any search: ParameterError naming the argument (SettingsError for settings
+        that make no sense, ExecutorError for a malformed scheduler address).
+    """
+    from designer.cli.design import MAX_WORKERS
+    from designer.executors import check_scheduler_address
+    from designer.ga import GASettings
+    from designer.search import FEEDBACK_C, METHODS, DesignCase, FastSettings, Progress
     from designer.search import design as search_design
 
-    v = _as_vehicle(vehicle)
-    if C is None:
-        if feedback not in FEEDBACK_C:
-            raise ParameterError(f"feedback must be one of {', '.join(FEEDBACK_C)}, got "
-                                 f"{feedback!r}")
-        C = FEEDBACK_C[feedback]
-    case = DesignCase(C=C, car=v.car, mass_range=v.mass_range, delay_bound_s=v.delay_bound_s,
-                      gamma2=gamma2, vehicle_name=v.name)
+    err = ParameterError
+    feedback = checks.string("feedback", feedback, choices=tuple(FEEDBACK_C), error=err)
+    C = measurement(C, keyword="C")
+    if C is not None and C.shape[0] > N_STATES:
+        raise ParameterError(f"C must have 1 to {N_STATES} rows, got {C.shape[0]}")
+    method = checks.string("method", method, choices=METHODS, error=err)
+    gamma2 = checks.number("gamma2", gamma2, positive=True, error=err)
+    seed = checks.integer("seed", seed, minimum=0, error=err)
+    expected = GASettings if method == "ga" else FastSettings
+    checks.instance("settings", settings, expected, f"a {expected.__name__} (method {method!r})",
+                    error=err)
+    if n_workers is not None:
+        n_workers = checks.integer("n_workers", n_workers, minimum=1, maximum=MAX_WORKERS,
+                                   error=err)
+    if scheduler is not None:
+        try:
+            check_scheduler_address(checks.string("scheduler", scheduler, error=err))
+        except ExecutorError as exc:  # its message names the command line's option
+            raise ExecutorError(str(exc).replace("--scheduler", "scheduler", 1)) from None
+    progress = checks.boolean("progress", progress, error=err)
+    v = vehicle_of(vehicle)
+    case = DesignCase(C=FEEDBACK_C[feedback] if C is None else C, car=v.car,
+                      mass_range=v.mass_range, delay_bound_s=v.delay_bound_s, gamma2=gamma2,
+                      vehicle_name=v.name)
     return search_design(case, method=method, settings=settings, seed=seed,
                          n_workers=n_workers, scheduler=scheduler,
                          progress=Progress(enabled=progress))
+
+
+def load_vehicle(name_or_path: str | os.PathLike | None) -> Vehicle:
+    """A vehicle: a preset by name, or a vehicle file by path, every key checked.
+
+    Parameters
+    ----------
+    name_or_path : str, os.PathLike or None
+        A preset name (`preset_names()`), the path of a vehicle TOML file, or None for the
+        paper's vehicle.
+
+    Returns
+    -------
+    Vehicle
+
+    Raises
+    ------
+    InputError
+        ParameterError for another type or a name that is neither a preset nor a file; an
+        InputError naming the file and the key for a bad vehicle file.
+    """
+    return vehicle_of(name_or_path, keyword="name_or_path")
+
+
+def preset_names() -> tuple[str, ...]:
+    """The quarter cars that ship with the package (designer/data/vehicles/NAME.toml; the
+    whole cars there are designer.whole_car's).
+
+    Returns
+    -------
+    tuple of str
+        Their names, sorted.
+    """
+    return _vehicle.preset_names()
+
+
+def plant(car: QuarterCar | Vehicle) -> _model.Plant:
+    """The linear plant of eqs. (3) and (10) at the car's sprung mass.
+
+    Parameters
+    ----------
+    car : QuarterCar or Vehicle
+        The quarter car (a Vehicle stands for its nominal car, `vehicle.car`).
+
+    Returns
+    -------
+    designer.model.Plant
+        A (4, 4), B1, B2 (4, 1), C1 (1, 4), D12 (1, 1), C2 (2, 4); state x = [x1, x2, x3, x4]
+        of eq. (2), w = dz_r/dt [m/s], u the force [N].
+
+    Raises
+    ------
+    InputError
+        ParameterError if `car` is neither.
+    """
+    car = car.car if isinstance(car, Vehicle) else car
+    checks.instance("car", car, QuarterCar, "a designer.parameters.QuarterCar or a Vehicle",
+                    optional=False, error=ParameterError)
+    return _model.plant(car)
+
+
+def paper_gains(feedback: str) -> Gains:
+    """The published gains of Section 4.1 ("state") or 4.2 ("output").
+
+    Parameters
+    ----------
+    feedback : str
+        "state" or "output".
+
+    Returns
+    -------
+    Gains
+
+    Raises
+    ------
+    InputError
+        ParameterError for another value.
+    """
+    checks.string("feedback", feedback, choices=tuple(_gains.PAPER_GAINS_FILES),
+                  error=ParameterError)
+    return _gains.paper_gains(feedback)
+
+
+def load_controller(path: str | os.PathLike) -> Gains | LTIController:
+    """Read and check a controller file of any data kind (static or lti): size cap, UTF-8,
+    strict JSON, every field. A file never names code (kind "python" is refused).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The controller file.
+
+    Returns
+    -------
+    Gains or LTIController
+
+    Raises
+    ------
+    InputError
+        GainsFileError naming `path` for another type, or naming the file and the field.
+    """
+    return _controllers.load_controller(checks.path("path", path, error=GainsFileError))
+
+
+def save_controller(controller: Gains | LTIController, path: str | os.PathLike) -> None:
+    """Write a controller file (static gains or an lti controller) atomically.
+
+    Parameters
+    ----------
+    controller : Gains or LTIController
+        What to write; a Python controller is code, not data, and has no file.
+    path : str or os.PathLike
+        The file to write (its folder must exist and be writable).
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    InputError
+        Before anything is written: GainsFileError for `controller`, InputError naming
+        `path` for a path that cannot be written. WriteError (exit 3) if the write fails.
+    """
+    checks.instance("controller", controller, (Gains, LTIController),
+                    "a Gains or an LTIController (a Python controller is code and has no file)",
+                    optional=False, error=GainsFileError)
+    files.check_output_file("path", checks.path("path", path, error=ParameterError))
+    _controllers.save_controller(controller, path)
+
+
+def lti_from_control(system: Any, *, name: str, C_y: Any,
+                     vehicle: str | os.PathLike | Vehicle | None = None,
+                     control_period_s: float | None = None) -> LTIController:
+    """An LTI controller from a python-control system from y = C_y x to the force u [N].
+
+    Parameters
+    ----------
+    system : control.StateSpace or control.TransferFunction
+        Proper (no more zeros than poles), as many inputs as C_y has rows, one output [N];
+        continuous (dt 0 or None) or discrete with a sample time dt [s] > 0 (dt=True, an
+        unspecified sample time, is refused); kept as the controller's dt_s.
+    name : str
+        The controller's name (non-empty).
+    C_y : array_like
+        The measurement matrix (p x 4, finite, not all zeros) on the state of eq. (2).
+    vehicle : str, os.PathLike, Vehicle or None
+        The vehicle the controller is designed for, recorded in its file (default None:
+        none recorded).
+    control_period_s : float or None
+        The control period [s], finite and > 0 (default None: the simulation step, or dt).
+
+    Returns
+    -------
+    LTIController
+
+    Raises
+    ------
+    InputError
+        GainsFileError for `system`, ParameterError for the other arguments.
+    """
+    err = ParameterError
+    name = checks.string("name", name, error=err)
+    C_y = checks.matrix("C_y", C_y, cols=N_STATES, nonzero=True, error=err)
+    period = checks.optional_number("control_period_s", control_period_s, positive=True, error=err)
+    v = None if vehicle is None else vehicle_of(vehicle)
+    system = control_system(system, n_inputs=C_y.shape[0])
+    return _controllers.lti_from_control(system, name=name, C_y=C_y, vehicle=v,
+                                         control_period_s=period)
+
+
+def python_controller(obj: Any, *, name: str | None = None, C_y: Any = None) -> PythonController:
+    """A Python controller from a class (built with no arguments for each simulation) or an
+    object (deep-copied for each) with reset() and step(t_s, y) -> u [N], checked whole: one
+    object is built, reset and stepped once before it is returned.
+
+    Parameters
+    ----------
+    obj : type or object
+        The class or the object.
+    name : str or None
+        The controller's name (default None: the class's `name` attribute, else its name).
+    C_y : array_like or None
+        The measurement matrix y = C_y x (p x 4, finite, not all zeros; default None: the
+        class's `C_y`, else the whole state).
+
+    Returns
+    -------
+    PythonController
+
+    Raises
+    ------
+    InputError
+        ParameterError for `name` or `C_y`; PythonLoadError naming the controller for an
+        object without reset() and step(), or one that cannot be built, reset or copied;
+        ControllerError (not an InputError) for a step() that does not return one finite
+        force.
+    """
+    if name is not None:
+        checks.string("name", name, error=ParameterError)
+    C_y = measurement(C_y, keyword="C_y")
+    return checks.prefixed("obj", lambda: _controllers.python_controller(
+        obj, name=name, C_y=None if C_y is None else C_y.tolist()))

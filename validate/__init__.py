@@ -1,6 +1,8 @@
 """validate: run controllers on MuJoCo and on the linear model, compare, record.
 `import validate` gives the functions of `validate.api` (bump, random_road, compare,
-controller), loaded on first use so that `validate --help` and `import validate` stay light."""
+controller, load_vehicle), loaded on first use so that `validate --help` and `import validate`
+stay light. Every function checks its arguments before any simulation and raises an
+InputError naming the keyword (validate.api)."""
 
 from __future__ import annotations
 

@@ -8,10 +8,16 @@ A controller may be given as:
   - a name: "passive", "state" / "output" (the published gains, on the paper's vehicle), or
     a built-in of `validate compare` ("paper-state", "paper-output", "lqr", "skyhook",
     "hinf"), computed for the vehicle;
-  - a path to a controller file (static, lti or python);
+  - a path to a controller file (static or lti: a file is data and never names code);
   - a controller object (designer.Gains, designer.LTIController, designer.PythonController);
   - a python-control StateSpace or TransferFunction from the state (4 inputs) to the force,
-    named `name` by `controller(system, name=..., C_y=...)` for any other measurement.
+    named `name` by `controller(system, name=..., C_y=...)` for any other measurement; it
+    must be proper, and continuous (dt 0 or None) or discrete with its sample time in
+    seconds (dt=True is refused);
+  - a Python controller: a class (built with no arguments for each simulation) or an object
+    (copied for each) with reset() and step(t_s, y) -> u [N], checked by building, resetting
+    and stepping it once before any simulation (designer.python_controller). Code runs only
+    when it is given here as code.
 
     import validate
     result = validate.bump(["passive", "state"], mass_kg=256, delay_s=0.05)
@@ -28,6 +34,10 @@ runs beside it (`result.mass_references`). Such results are labelled outside the
     from validate.sim.delay import DelayProfile
     validate.bump(["state"], mass_kg=320, delay_profile=DelayProfile.sinusoidal(
         0.01, 0.05, rate_hz=2.0), mass_estimator="rls")
+
+Every argument is checked before any simulation (suite.checks): a wrong type or value raises
+an InputError (or one of its subclasses) naming the keyword and the value. A number is an int
+or a float (numpy scalars too), never a boolean or a string; `seed` an integer >= 0.
 """
 
 from __future__ import annotations
@@ -40,90 +50,160 @@ from typing import Any
 
 import numpy as np
 
-from designer.controllers import LTIController, PythonController, controller_note, load_controller
+from designer import api as designer_api
+from designer.controllers import LTIController, PythonController, controller_note
 from designer.errors import ParameterError
 from designer.gains import Gains, paper_gains
 from designer.parameters import DEFAULT_GAMMA2, N_STATES
-from designer.vehicle import Vehicle, load_vehicle
-from mjcf.quarter_car import Effects
+from designer.vehicle import Vehicle
+from mjcf.quarter_car import Effects, check_timestep
+from suite import checks
 from suite.errors import InputError
 from validate.scenarios import compare as compare_scenario
 from validate.scenarios.bump import BumpResult, BumpScenario, run_bump
 from validate.scenarios.compare import CompareConfig, CompareResult, run_compare
 from validate.scenarios.random import RandomResult, run_random, single_case_scenario
 from validate.sim.controllers import Controller
-from validate.sim.defaults import BUMP_TIMESTEP_S, RANDOM_N_ROADS, RANDOM_TIMESTEP_S
+from validate.sim.defaults import (
+    BUMP_TIMESTEP_S,
+    ESTIMATOR_NAMES,
+    RANDOM_N_ROADS,
+    RANDOM_TIMESTEP_S,
+)
 from validate.sim.delay import DelayProfile
 from validate.sim.estimation import named_estimator
 from validate.sim.load import LoadEvent
-from validate.sim.roads import Bump, kmh_to_m_per_s
+from validate.sim.roads import ROAD_CLASS_ROUGHNESS_M3, Bump, kmh_to_m_per_s
+from validate.sim.rollout import delay_steps
 
 __all__ = ["bump", "random_road", "compare", "controller", "load_vehicle", "BumpResult",
            "RandomResult", "CompareResult", "Effects", "Bump"]
 
+load_vehicle = designer_api.load_vehicle
+
 ControllerLike = str | os.PathLike | Gains | LTIController | PythonController | Controller | Any
+VehicleLike = str | os.PathLike | Vehicle | None
 _SPECS = (Gains, LTIController, PythonController)
+_KINDS_TEXT = ("a controller name, the path of a controller file, a controller object (Gains, "
+               "LTIController, PythonController), a python-control StateSpace or "
+               "TransferFunction, or a Python controller (a class or an object with reset() and "
+               "step())")
 
 
-def _as_vehicle(name_or_path: str | os.PathLike | Vehicle | None) -> Vehicle:
-    """A preset name, a vehicle TOML file, a Vehicle, or None for the paper's."""
-    if isinstance(name_or_path, Vehicle):
-        return name_or_path
-    return load_vehicle(None if name_or_path is None else str(name_or_path))
+def _vehicle(vehicle: Any) -> Vehicle:
+    return designer_api.vehicle_of(vehicle, error=InputError)
 
 
-def controller(obj: ControllerLike, *, name: str | None = None, C_y: Any = None,
-               vehicle: str | os.PathLike | Vehicle | None = None,
-               allow_foreign_gains: bool = False) -> Controller:
-    """One controller (module docstring) checked against the vehicle (default the paper's):
-    designed for it, or recording no vehicle (a note), or foreign (refused unless
-    `allow_foreign_gains`, then a note). `name` renames it; `C_y` (p, 4) is the measurement
-    of a python-control system (default the whole state)."""
-    v = _as_vehicle(vehicle)
+def _is_control_system(obj: Any) -> bool:
+    return type(obj).__module__.partition(".")[0] == "control"
+
+
+def _is_python_controller(obj: Any) -> bool:
+    return isinstance(obj, type) or any(callable(getattr(obj, m, None)) for m in ("reset", "step"))
+
+
+def _controller(obj: Any, keyword: str, v: Vehicle, *, name: str | None = None,
+                C_y: np.ndarray | None = None, allow_foreign: bool = False) -> Controller:
+    """One controller (module docstring) given as `keyword`, checked against vehicle `v`."""
     if isinstance(obj, Controller):
-        return obj
+        return obj if name is None else Controller(name, obj.spec, obj.note)
+    if C_y is not None and not (_is_control_system(obj) or _is_python_controller(obj)):
+        raise InputError(f"C_y applies to a python-control system or a Python controller, not "
+                         f"to {checks.show(obj)}")
     if isinstance(obj, str) and obj == "passive":
         return Controller("passive", None)
     if isinstance(obj, str) and obj in ("state", "output"):
         if not v.is_paper:
-            raise InputError(f"there are no published {obj}-feedback gains for vehicle "
-                             f"{v.name!r}: use 'paper-{obj}' (designed for it) or a controller")
+            raise InputError(f"{keyword}: there are no published {obj}-feedback gains for "
+                             f"vehicle {v.name!r}: use 'paper-{obj}' (designed for it) or a "
+                             f"controller")
         return Controller(name or obj, paper_gains(obj))
     if isinstance(obj, str) and obj in compare_scenario.BUILTIN_CONTROLLERS:
         c = compare_scenario.builtin_controller(obj, v)
         return Controller(name or c.name, c.spec, c.note)
-    if isinstance(obj, str | os.PathLike):
+    if checks.is_path(obj):
+        checks.path(keyword, obj)
         if not Path(obj).is_file():
-            raise InputError(f"controller {str(obj)!r} is neither a built-in (passive, state, "
+            raise InputError(f"{keyword} {str(obj)!r} is neither a built-in (passive, state, "
                              f"output, {', '.join(compare_scenario.BUILTIN_CONTROLLERS)}) nor "
                              f"a controller file")
-        spec, source = load_controller(obj), f"controller file {str(obj)!r}"
+        spec, source = designer_api.load_controller(obj), f"controller file {str(obj)!r}"
     elif isinstance(obj, _SPECS):
         spec, source = obj, f"controller {obj.name!r}"
-    else:
-        from designer.controllers import lti_from_control
-
+    elif _is_control_system(obj):
         C_y = np.eye(N_STATES) if C_y is None else C_y
-        spec = lti_from_control(obj, name=name or "controller", C_y=C_y, vehicle=v)
+        system = designer_api.control_system(obj, n_inputs=C_y.shape[0], keyword=keyword)
+        spec = designer_api.lti_from_control(system, name=name or "controller", C_y=C_y,
+                                             vehicle=v)
         source = f"controller {spec.name!r}"
-    note = controller_note(spec, v, allow_foreign=allow_foreign_gains, source=source,
+    elif _is_python_controller(obj):
+        from designer.controllers import python_controller
+
+        spec = checks.prefixed(keyword, lambda: python_controller(
+            obj, name=name, C_y=None if C_y is None else C_y.tolist()))
+        source = f"python controller {spec.name!r}"
+    else:
+        raise InputError(f"{keyword} must be {_KINDS_TEXT}, got {checks.show(obj)}")
+    note = controller_note(spec, v, allow_foreign=allow_foreign, source=source,
                            allow_flag="allow_foreign_gains=True")
     return Controller(name or spec.name, spec, note)
 
 
-def _controllers(items: Sequence[ControllerLike], v: Vehicle, allow_foreign: bool
-                 ) -> tuple[Controller, ...]:
-    if isinstance(items, str | os.PathLike) or not isinstance(items, Sequence):
-        items = [items]
-    out = tuple(controller(c, vehicle=v, allow_foreign_gains=allow_foreign) for c in items)
+def controller(obj: ControllerLike, *, name: str | None = None, C_y: Any = None,
+               vehicle: VehicleLike = None, allow_foreign_gains: bool = False) -> Controller:
+    """One controller checked against the vehicle: designed for it, recording no vehicle (a
+    note), or foreign (refused unless `allow_foreign_gains`, then a note).
+
+    Parameters
+    ----------
+    obj : str, os.PathLike, a controller object, a python-control system or a Python controller
+        The controller, in any of the forms of the module docstring (a Controller as is).
+    name : str or None
+        Its name in every result (default None: its own).
+    C_y : array_like or None
+        The measurement y = C_y x (p x 4, finite, not all zeros) of a python-control system
+        (default None: the whole state) or of a Python controller (default: its class's).
+    vehicle : str, os.PathLike, Vehicle or None
+        A preset name, a vehicle file or a Vehicle (default None: the paper's).
+    allow_foreign_gains : bool
+        Accept a controller designed for another vehicle (with a note).
+
+    Returns
+    -------
+    validate.sim.controllers.Controller
+
+    Raises
+    ------
+    InputError
+        Naming the keyword, before any simulation: another type or value, a controller that is
+        neither a built-in nor a file, an improper or `dt=True` python-control system, foreign
+        gains (GainsFileError); a Python controller that cannot be built, reset or stepped.
+    """
+    if name is not None:
+        checks.string("name", name)
+    C_y = designer_api.measurement(C_y, keyword="C_y", error=InputError)
+    allow = checks.boolean("allow_foreign_gains", allow_foreign_gains)
+    return _controller(obj, "obj", _vehicle(vehicle), name=name, C_y=C_y, allow_foreign=allow)
+
+
+def _controllers(items: Any, v: Vehicle, allow_foreign: bool) -> tuple[Controller, ...]:
+    """The controllers of a `controllers=` argument: a non-empty list (or one controller),
+    each checked as `controllers[i]`, their names distinct."""
+    if checks.is_path(items) or not isinstance(items, Sequence):
+        labelled = [("controllers", items)]
+    else:
+        labelled = [(f"controllers[{i}]", c) for i, c in
+                    enumerate(checks.sequence("controllers", items))]
+    out = tuple(_controller(c, where, v, allow_foreign=allow_foreign) for where, c in labelled)
     names = [c.name for c in out]
     if len(set(names)) != len(names):
-        raise InputError(f"controller names must differ, got {names} (rename with "
+        raise InputError(f"controllers: their names must differ, got {names} (rename with "
                          f"validate.controller(obj, name=...))")
     return out
 
 
-def _check_mass(v: Vehicle, what: str, mass_kg: float, allow: bool) -> None:
+def _mass(v: Vehicle, what: str, mass_kg: float, allow: bool) -> None:
+    """A mass inside the vehicle's design range, or outside it with `allow` (a warning)."""
     try:
         warning = v.check_mass(what, mass_kg, allow=allow, allow_flag="allow_mass_outside_range=True")
     except ParameterError as exc:
@@ -132,51 +212,135 @@ def _check_mass(v: Vehicle, what: str, mass_kg: float, allow: bool) -> None:
         warnings.warn(warning, UserWarning, stacklevel=3)
 
 
-def _run_delay(delay_s: float | None, profile: DelayProfile | None) -> float:
-    """The delay that names a run: the one given, else the profile's largest, else 0."""
-    if delay_s is not None:
-        return delay_s
-    return 0.0 if profile is None else profile.upper_delay_s
-
-
 def _estimator(estimator: Any, v: Vehicle):
     """None, a name ("rls": the estimator of --mass-estimator rls, on the vehicle's design
     range) or an estimator object, as given."""
-    return named_estimator(estimator, v.mass_range) if isinstance(estimator, str) else estimator
+    if estimator is None:
+        return None
+    if isinstance(estimator, str):
+        checks.string("mass_estimator", estimator, choices=ESTIMATOR_NAMES)
+        return named_estimator(estimator, v.mass_range)
+    if not all(callable(getattr(estimator, a, None)) for a in ("start", "describe")):
+        raise InputError(f"mass_estimator must be one of {', '.join(map(repr, ESTIMATOR_NAMES))}, "
+                         f"a mass estimator object (start(), describe()) or None, got "
+                         f"{checks.show(estimator)}")
+    return estimator
+
+
+def _load_events(events: Any) -> tuple[LoadEvent, ...]:
+    out = checks.sequence("load_events", events, nonempty=False)
+    for i, e in enumerate(out):
+        checks.instance(f"load_events[{i}]", e, LoadEvent, "a validate.sim.load.LoadEvent",
+                        optional=False)
+    return out
+
+
+def _loop(*, mass_kg: Any, delay_s: Any, timestep_s: Any, effects: Any, estimated_mass_kg: Any,
+          delay_profile: Any, load_events: Any, allow_mass_outside_range: Any,
+          allow_foreign_gains: Any, progress: Any) -> dict[str, Any]:
+    """The arguments `bump` and `random_road` share, checked; delay_s the run's delay."""
+    out = {
+        "mass_kg": checks.number("mass_kg", mass_kg, positive=True),
+        "delay_s": checks.optional_number("delay_s", delay_s, nonnegative=True),
+        "timestep_s": checks.number("timestep_s", timestep_s, positive=True),
+        "effects": checks.instance("effects", effects, Effects, "an mjcf.quarter_car.Effects"),
+        "estimated_mass_kg": checks.optional_number("estimated_mass_kg", estimated_mass_kg,
+                                                    positive=True),
+        "delay_profile": checks.instance("delay_profile", delay_profile, DelayProfile,
+                                         "a validate.sim.delay.DelayProfile"),
+        "load_events": _load_events(load_events),
+        "allow_mass": checks.boolean("allow_mass_outside_range", allow_mass_outside_range),
+        "allow_foreign": checks.boolean("allow_foreign_gains", allow_foreign_gains),
+        "progress": checks.function("progress", progress),
+    }
+    checks.prefixed("timestep_s", lambda: check_timestep(out["timestep_s"]))
+    if out["delay_s"] is None:
+        profile = out["delay_profile"]
+        out["delay_s"] = 0.0 if profile is None else profile.upper_delay_s
+    else:
+        checks.prefixed("delay_s", lambda: delay_steps(out["delay_s"], out["timestep_s"]))
+    return out
 
 
 def bump(controllers: Sequence[ControllerLike] = ("passive", "state", "output"), *,
-         mass_kg: float, delay_s: float | None = None, vehicle: str | os.PathLike | Vehicle | None = None,
+         mass_kg: float, delay_s: float | None = None, vehicle: VehicleLike = None,
          road: Bump | None = None, timestep_s: float = BUMP_TIMESTEP_S,
          effects: Effects | None = None, estimated_mass_kg: float | None = None,
          delay_profile: DelayProfile | None = None, mass_estimator: Any = None,
          load_events: Sequence[LoadEvent] = (),
          allow_mass_outside_range: bool = False, allow_foreign_gains: bool = False,
          progress: Callable[[str], None] | None = None) -> BumpResult:
-    """`validate bump`: the controllers on the vehicle's bump (or `road`) at `mass_kg` and
-    `delay_s` (whole time steps), on MuJoCo and on the linear model; delay_profile,
-    mass_estimator and load_events as in the module docstring."""
-    v = _as_vehicle(vehicle)
-    _check_mass(v, "mass_kg", mass_kg, allow_mass_outside_range)
-    if estimated_mass_kg is not None:
-        _check_mass(v, "estimated_mass_kg", estimated_mass_kg, allow_mass_outside_range)
+    """`validate bump`: the controllers on the vehicle's bump (or `road`), on MuJoCo and on
+    the linear model.
+
+    Parameters
+    ----------
+    controllers : list of controllers, or one
+        A non-empty list of controllers in the forms of the module docstring, names distinct.
+    mass_kg : float
+        The true sprung mass [kg], finite and > 0, inside the vehicle's design range unless
+        `allow_mass_outside_range`.
+    delay_s : float or None
+        The actuator delay [s], finite, >= 0 and whole time steps (default None: the delay
+        profile's largest delay, else 0).
+    vehicle : str, os.PathLike, Vehicle or None
+        A preset name, a vehicle file or a Vehicle (default None: the paper's).
+    road : Bump or None
+        The bump (default None: the vehicle's).
+    timestep_s : float
+        The simulation time step [s], in (0, 0.01].
+    effects : Effects or None
+        MuJoCo-only effects (default None: the vehicle's).
+    estimated_mass_kg : float or None
+        The mass [kg] K(alpha) is scheduled on, finite and > 0 (default None: the true mass).
+    delay_profile : DelayProfile or None
+        A time-varying delay (validate.sim.delay) instead of the constant delay_s.
+    mass_estimator : str, a mass estimator object, or None
+        "rls", or an estimator of validate.sim.estimation, scheduling K(alpha) online.
+    load_events : list of LoadEvent
+        Changes of the sprung mass during the run (times [s] from its start).
+    allow_mass_outside_range : bool
+        Run masses outside the design range (with a UserWarning).
+    allow_foreign_gains : bool
+        Run controllers designed for another vehicle (with a note on every result).
+    progress : callable or None
+        Called with one line of text as each run starts.
+
+    Returns
+    -------
+    BumpResult
+
+    Raises
+    ------
+    InputError
+        Naming the keyword and the value, before any simulation (ScenarioError, RoadError,
+        GainsFileError ... for the checks of the scenario, the road and the controllers).
+    """
+    loop = _loop(mass_kg=mass_kg, delay_s=delay_s, timestep_s=timestep_s, effects=effects,
+                 estimated_mass_kg=estimated_mass_kg, delay_profile=delay_profile,
+                 load_events=load_events, allow_mass_outside_range=allow_mass_outside_range,
+                 allow_foreign_gains=allow_foreign_gains, progress=progress)
+    checks.instance("road", road, Bump, "a validate.sim.roads.Bump")
+    v = _vehicle(vehicle)
+    estimator = _estimator(mass_estimator, v)
+    _mass(v, "mass_kg", loop["mass_kg"], loop["allow_mass"])
+    if loop["estimated_mass_kg"] is not None:
+        _mass(v, "estimated_mass_kg", loop["estimated_mass_kg"], loop["allow_mass"])
     d = v.scenario
     road = road or Bump(height_m=d.bump_height_m, length_m=d.bump_length_m,
                         speed_m_per_s=kmh_to_m_per_s(d.bump_speed_kmh))
-    scenario = BumpScenario(car=v.at_mass(mass_kg), delay_s=_run_delay(delay_s, delay_profile),
-                            bump=road, timestep_s=timestep_s,
-                            controllers=_controllers(controllers, v, allow_foreign_gains),
-                            effects=effects or Effects.of_vehicle(v),
-                            estimated_mass_kg=estimated_mass_kg, vehicle_name=v.name,
-                            delay_profile=delay_profile,
-                            mass_estimator=_estimator(mass_estimator, v),
-                            load_events=tuple(load_events))
-    return run_bump(scenario, progress=progress, mass_references=True)
+    scenario = BumpScenario(car=v.at_mass(loop["mass_kg"]), delay_s=loop["delay_s"], bump=road,
+                            timestep_s=loop["timestep_s"],
+                            controllers=_controllers(controllers, v, loop["allow_foreign"]),
+                            effects=loop["effects"] or Effects.of_vehicle(v),
+                            estimated_mass_kg=loop["estimated_mass_kg"], vehicle_name=v.name,
+                            delay_profile=loop["delay_profile"], mass_estimator=estimator,
+                            load_events=loop["load_events"])
+    return run_bump(scenario, progress=loop["progress"], mass_references=True)
 
 
 def random_road(controllers: Sequence[ControllerLike] = ("passive", "state", "output"), *,
-                mass_kg: float, delay_s: float | None = None,
-                vehicle: str | os.PathLike | Vehicle | None = None,
+                mass_kg: float, delay_s: float | None = None, vehicle: VehicleLike = None,
                 road_class: str | None = None, speed_kmh: float | None = None,
                 n_roads: int = RANDOM_N_ROADS, seed: int = 0,
                 timestep_s: float = RANDOM_TIMESTEP_S, effects: Effects | None = None,
@@ -185,46 +349,152 @@ def random_road(controllers: Sequence[ControllerLike] = ("passive", "state", "ou
                 load_events: Sequence[LoadEvent] = (), allow_mass_outside_range: bool = False,
                 allow_foreign_gains: bool = False,
                 progress: Callable[[str], None] | None = None) -> RandomResult:
-    """`validate random`: the controllers on `n_roads` seeded random roads of the vehicle's
-    class and speed (or the given ones) at `mass_kg` and `delay_s`, on both models;
-    delay_profile, mass_estimator and load_events as in the module docstring."""
-    v = _as_vehicle(vehicle)
-    _check_mass(v, "mass_kg", mass_kg, allow_mass_outside_range)
-    if estimated_mass_kg is not None:
-        _check_mass(v, "estimated_mass_kg", estimated_mass_kg, allow_mass_outside_range)
+    """`validate random`: the controllers on `n_roads` seeded random roads, on both models.
+
+    Parameters
+    ----------
+    controllers : list of controllers, or one
+        A non-empty list of controllers in the forms of the module docstring, names distinct.
+    mass_kg : float
+        The true sprung mass [kg], finite and > 0, inside the vehicle's design range unless
+        `allow_mass_outside_range`.
+    delay_s : float or None
+        The actuator delay [s], finite, >= 0 and whole time steps (default None: the delay
+        profile's largest delay, else 0).
+    vehicle : str, os.PathLike, Vehicle or None
+        A preset name, a vehicle file or a Vehicle (default None: the paper's).
+    road_class : str or None
+        The ISO 8608 class "B", "C" or "D" (default None: the vehicle's).
+    speed_kmh : float or None
+        The vehicle speed [km/h], finite and > 0 (default None: the vehicle's).
+    n_roads : int
+        The number of random roads, an integer >= 1.
+    seed : int
+        The seed of the roads, an integer >= 0.
+    timestep_s : float
+        The simulation time step [s], in (0, 0.01].
+    effects : Effects or None
+        MuJoCo-only effects (default None: the vehicle's).
+    estimated_mass_kg : float or None
+        The mass [kg] K(alpha) is scheduled on, finite and > 0 (default None: the true mass).
+    delay_profile : DelayProfile or None
+        A time-varying delay (validate.sim.delay) instead of the constant delay_s.
+    mass_estimator : str, a mass estimator object, or None
+        "rls", or an estimator of validate.sim.estimation, scheduling K(alpha) online.
+    load_events : list of LoadEvent
+        Changes of the sprung mass (times [s] from the start of the RMS window).
+    allow_mass_outside_range : bool
+        Run masses outside the design range (with a UserWarning).
+    allow_foreign_gains : bool
+        Run controllers designed for another vehicle (with a note on every result).
+    progress : callable or None
+        Called with one line of text as each run starts.
+
+    Returns
+    -------
+    RandomResult
+
+    Raises
+    ------
+    InputError
+        Naming the keyword and the value, before any simulation (ScenarioError, RoadError,
+        GainsFileError ... for the checks of the scenario, the road and the controllers).
+    """
+    loop = _loop(mass_kg=mass_kg, delay_s=delay_s, timestep_s=timestep_s, effects=effects,
+                 estimated_mass_kg=estimated_mass_kg, delay_profile=delay_profile,
+                 load_events=load_events, allow_mass_outside_range=allow_mass_outside_range,
+                 allow_foreign_gains=allow_foreign_gains, progress=progress)
+    if road_class is not None:
+        road_class = checks.string("road_class", road_class).strip().upper()
+        checks.string("road_class", road_class, choices=tuple(ROAD_CLASS_ROUGHNESS_M3))
+    speed_kmh = checks.optional_number("speed_kmh", speed_kmh, positive=True)
+    n_roads = checks.integer("n_roads", n_roads, minimum=1)
+    seed = checks.integer("seed", seed, minimum=0)
+    v = _vehicle(vehicle)
+    estimator = _estimator(mass_estimator, v)
+    _mass(v, "mass_kg", loop["mass_kg"], loop["allow_mass"])
+    if loop["estimated_mass_kg"] is not None:
+        _mass(v, "estimated_mass_kg", loop["estimated_mass_kg"], loop["allow_mass"])
     d = v.scenario
     scenario = single_case_scenario(
-        _controllers(controllers, v, allow_foreign_gains), car=v.at_mass(mass_kg),
-        delay_s=_run_delay(delay_s, delay_profile),
-        road_class=(road_class or d.random_road_class).strip().upper(),
+        _controllers(controllers, v, loop["allow_foreign"]), car=v.at_mass(loop["mass_kg"]),
+        delay_s=loop["delay_s"], road_class=road_class or d.random_road_class,
         speed_m_per_s=kmh_to_m_per_s(d.random_speed_kmh if speed_kmh is None else speed_kmh),
-        n_roads=n_roads, seed=seed, timestep_s=timestep_s,
-        effects=effects or Effects.of_vehicle(v), estimated_mass_kg=estimated_mass_kg,
-        vehicle_name=v.name, delay_profile=delay_profile,
-        mass_estimator=_estimator(mass_estimator, v), load_events=tuple(load_events))
-    return run_random(scenario, progress=progress, mass_references=True)
+        n_roads=n_roads, seed=seed, timestep_s=loop["timestep_s"],
+        effects=loop["effects"] or Effects.of_vehicle(v),
+        estimated_mass_kg=loop["estimated_mass_kg"], vehicle_name=v.name,
+        delay_profile=loop["delay_profile"], mass_estimator=estimator,
+        load_events=loop["load_events"])
+    return run_random(scenario, progress=loop["progress"], mass_references=True)
 
 
 def compare(controllers: Sequence[ControllerLike] = compare_scenario.BUILTIN_CONTROLLERS, *,
-            vehicle: str | os.PathLike | Vehicle | None = None, masses_kg: Sequence[float] | None = None,
+            vehicle: VehicleLike = None, masses_kg: Sequence[float] | None = None,
             delays_s: Sequence[float] | None = None, n_roads: int = compare_scenario.DEFAULT_N_ROADS,
             seed: int = 0, gamma2: float = DEFAULT_GAMMA2, effects: Effects | None = None,
             allow_mass_outside_range: bool = False, allow_foreign_gains: bool = False,
             progress: Callable[[str], None] | None = None) -> CompareResult:
-    """`validate compare`: the controllers (passive added as the reference) at every mass
-    (default the range's ends and nominal) and delay (default 0, half the bound, the bound),
-    on both models, with exact analysis and certificates; `result.standings` is the
-    leaderboard."""
-    v = _as_vehicle(vehicle)
-    for m in masses_kg or ():
-        _check_mass(v, "masses_kg", m, allow_mass_outside_range)
-    chosen = tuple(c for c in _controllers(controllers, v, allow_foreign_gains)
-                   if not c.is_passive)
-    config = CompareConfig(controllers=chosen, vehicle=v,
-                           masses_kg=None if masses_kg is None else tuple(masses_kg),
-                           delays_s=None if delays_s is None else tuple(delays_s),
+    """`validate compare`: the controllers (passive added as the reference) at every mass and
+    delay, on both models, with exact analysis and certificates.
+
+    Parameters
+    ----------
+    controllers : list of controllers, or one
+        A non-empty list of controllers in the forms of the module docstring (besides
+        passive), names distinct (default: the built-ins).
+    vehicle : str, os.PathLike, Vehicle or None
+        A preset name, a vehicle file or a Vehicle (default None: the paper's).
+    masses_kg : list of float or None
+        Sprung masses [kg], each finite and > 0, inside the design range unless
+        `allow_mass_outside_range` (default None: the range's ends and nominal).
+    delays_s : list of float or None
+        Actuator delays [s], each finite, >= 0 and whole steps of both time steps (default
+        None: 0, half the bound, the bound).
+    n_roads : int
+        Random roads per (controller, mass, delay), an integer >= 1.
+    seed : int
+        The seed of the roads, an integer >= 0.
+    gamma2 : float
+        The GH2 bound gamma_2 of the certificates [-], finite and > 0.
+    effects : Effects or None
+        MuJoCo-only effects (default None: the vehicle's).
+    allow_mass_outside_range : bool
+        Run masses outside the design range (with a UserWarning).
+    allow_foreign_gains : bool
+        Run controllers designed for another vehicle (with a note on every result).
+    progress : callable or None
+        Called with one line of text as each part starts.
+
+    Returns
+    -------
+    CompareResult
+        `result.standings` is the leaderboard.
+
+    Raises
+    ------
+    InputError
+        Naming the keyword and the value, before any simulation or design.
+    """
+    masses = None if masses_kg is None else checks.numbers_of("masses_kg", masses_kg, positive=True)
+    delays = None if delays_s is None else checks.numbers_of("delays_s", delays_s, nonnegative=True)
+    for i, d in enumerate(delays or ()):
+        for dt in (BUMP_TIMESTEP_S, RANDOM_TIMESTEP_S):
+            checks.prefixed(f"delays_s[{i}]", lambda d=d, dt=dt: delay_steps(d, dt))
+    n_roads = checks.integer("n_roads", n_roads, minimum=1)
+    seed = checks.integer("seed", seed, minimum=0)
+    gamma2 = checks.number("gamma2", gamma2, positive=True)
+    effects = checks.instance("effects", effects, Effects, "an mjcf.quarter_car.Effects")
+    allow_mass = checks.boolean("allow_mass_outside_range", allow_mass_outside_range)
+    allow_foreign = checks.boolean("allow_foreign_gains", allow_foreign_gains)
+    progress = checks.function("progress", progress)
+    v = _vehicle(vehicle)
+    for m in masses or ():
+        _mass(v, "masses_kg", m, allow_mass)
+    chosen = tuple(c for c in _controllers(controllers, v, allow_foreign) if not c.is_passive)
+    if not chosen:
+        raise InputError("controllers must name at least one controller besides passive")
+    config = CompareConfig(controllers=chosen, vehicle=v, masses_kg=masses, delays_s=delays,
                            effects=effects or Effects.of_vehicle(v), n_roads=n_roads, seed=seed,
                            gamma2=gamma2)
     config.check()
     return run_compare(config, progress=progress)
-
