@@ -88,6 +88,9 @@ def run(prog: str, description: str, commands: Sequence[Command],
         warn(f"{prog} {args.command}: interrupted")
         return EXIT_INTERRUPTED
     finally:
+        files = sys.modules.get("suite.files")
+        if files is not None:  # output folders claimed by a command that ended before its swap
+            files.release_output_folders()
         if console:
             signal.signal(signal.SIGINT, signal.SIG_IGN)
 

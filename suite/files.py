@@ -14,10 +14,13 @@ JSON convention (every JSON file the suite writes):
 Writing: every file is written to a temporary file in the target's own folder and renamed
 over the target when complete (`write_bytes`), so an interrupted or failed write leaves the
 old file or nothing, never a truncated one; a symlink is written through (the link stays a
-link). Output folders (`staged_folder`) are built aside and swapped in when complete.
-Outputs are checked before any work (`check_output_file`, `check_output_folder`): a missing
-or unwritable folder, a folder where a file is expected, a device or FIFO, or a path that is
-also an input or another output is an `InputError`.
+link). Outputs are checked before any work (`check_output_file`, `check_output_folder`): a
+missing or unwritable folder, a folder where a file is expected, a device or FIFO, or a path
+that is also an input or another output (by device and inode, `check_distinct`) is an
+`InputError`. Output folders (`staged_folder`) are claimed by a lock, built aside with a
+manifest of every file written, and swapped in when complete; an existing folder is replaced
+only if it holds exactly what its manifest lists. A file name built from a name found in a
+file goes through `safe_file_name`.
 
 Reading (`read_json`): a size cap, UTF-8, strict JSON (no NaN/Infinity, no duplicate keys);
 the field readers (`number`, `matrix`, ...) refuse strings and booleans where numbers belong.
@@ -26,13 +29,17 @@ the field readers (`number`, `matrix`, ...) refuse strings and booleans where nu
 from __future__ import annotations
 
 import contextlib
+import fcntl
+import hashlib
 import json
 import math
 import os
+import re
 import shutil
 import stat
 import tempfile
 from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -158,107 +165,469 @@ def _probe_writable(option: str, folder: Path) -> None:
 
 def check_output_file(option: str, path: str | os.PathLike) -> Path:
     """Refuse an output file path that cannot be written: its folder missing, not a folder or
-    not writable; the path itself a folder, a device, a FIFO or a socket. A symlink is
-    checked at its target. Returns the path as given."""
+    not writable; the path itself a folder, a device, a FIFO or a socket; a name the system
+    refuses (too long). A symlink is checked at its target. Returns the path as given."""
     given = Path(path)
     if os.fspath(path) == "":
         raise InputError(f"{option}: the path is empty")
-    target = _target(given)
-    if target.exists():
-        mode = os.stat(target).st_mode
-        if stat.S_ISDIR(mode):
-            raise InputError(f"{option}: {str(given)!r} is a folder, not a file")
-        if not stat.S_ISREG(mode):
-            raise InputError(f"{option}: {str(given)!r} is not a regular file (a device, FIFO "
-                             f"or socket); refusing to replace it")
-    parent = target.parent
-    if not parent.exists():
-        raise InputError(f"{option} {str(given)!r}: folder {str(given.parent)!r} does not exist")
-    if not parent.is_dir():
-        raise InputError(f"{option} {str(given)!r}: {str(given.parent)!r} is not a folder")
+    try:
+        target = _target(given)
+        if target.exists():
+            mode = os.stat(target).st_mode
+            if stat.S_ISDIR(mode):
+                raise InputError(f"{option}: {str(given)!r} is a folder, not a file")
+            if not stat.S_ISREG(mode):
+                raise InputError(f"{option}: {str(given)!r} is not a regular file (a device, "
+                                 f"FIFO or socket); refusing to replace it")
+        parent = target.parent
+        if not parent.exists():
+            raise InputError(f"{option} {str(given)!r}: folder {str(given.parent)!r} does not "
+                             f"exist")
+        if not parent.is_dir():
+            raise InputError(f"{option} {str(given)!r}: {str(given.parent)!r} is not a folder")
+    except InputError:
+        raise
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{option}: cannot use {_short(given)!r}: "
+                         f"{getattr(exc, 'strerror', None) or exc}") from None
     _probe_writable(f"{option} {str(given)!r}", parent)
     return given
 
 
+def _short(path: str | os.PathLike) -> str:
+    text = os.fspath(path)
+    return text if len(text) <= 80 else text[:60] + "..." + text[-17:]
+
+
+def _identity(path: str | os.PathLike) -> tuple:
+    """What a path is, as a file: (device, inode) of an existing file, through symlinks (so a
+    hard link, a bind-mount alias or a `dir/../` spelling is the same file); for a file not
+    yet there, its folder's (device, inode) and its name."""
+    text = os.fspath(path)
+    try:
+        st = os.stat(text)
+        return ("file", st.st_dev, st.st_ino)
+    except (OSError, ValueError):
+        pass
+    real = os.path.realpath(text)
+    folder, name = os.path.split(real)
+    try:
+        st = os.stat(folder)
+        return ("new", st.st_dev, st.st_ino, name)
+    except (OSError, ValueError):
+        return ("path", real)
+
+
 def check_distinct(outputs: Mapping[str, str | os.PathLike | None],
                    inputs: Mapping[str, Sequence[str | os.PathLike]] = {}) -> None:
-    """Refuse an output that is also an input or another output (compared where the writes
-    would land, through symlinks)."""
-    seen: dict[Path, str] = {}
+    """Refuse an output that is also an input or another output, compared by file identity
+    (`_identity`: device and inode), not by how the path is spelled."""
+    seen: dict[tuple, str] = {}
     for option, paths in inputs.items():
         for p in paths:
-            seen.setdefault(_target(p), f"{option} {os.fspath(p)!r}")
+            if p:
+                seen.setdefault(_identity(p), f"{option} {os.fspath(p)!r}")
     for option, p in outputs.items():
         if p is None:
             continue
-        target = _target(p)
-        if target in seen:
-            raise InputError(f"{option} {os.fspath(p)!r} is the same file as {seen[target]}")
-        seen[target] = f"{option} {os.fspath(p)!r}"
+        key = _identity(p)
+        if key in seen:
+            raise InputError(f"{option} {os.fspath(p)!r} is the same file as {seen[key]}")
+        seen[key] = f"{option} {os.fspath(p)!r}"
 
 
-def check_output_folder(option: str, path: str | os.PathLike, *,
-                        marker_files: Sequence[str],
+# -- file names built from names in files ------------------------------------------------------
+
+# A file name the suite builds from a name found in a file (a controller's, a vehicle's, a load
+# case's) keeps these characters and at most this many; anything else is cleaned (below).
+FILE_NAME_CHARACTERS = "A-Z a-z 0-9 . _ - + @"
+MAX_FILE_NAME = 200
+_UNSAFE_RUN = re.compile(r"(?:[^A-Za-z0-9._+@-]|\.{2,})+")
+_HASH_CHARS = 12
+
+
+def safe_file_name(name: str, suffix: str = "") -> str:
+    """`name` + `suffix` as one file name that stays in its folder: every run of characters
+    outside FILE_NAME_CHARACTERS (a `/`, NUL, a control character, a space, any non-ASCII
+    letter) and every `..` becomes one `_`, leading dots and dashes and trailing dots go, and
+    the name is cut to MAX_FILE_NAME characters. A name that had to change gets `~` and 12
+    hex digits of the SHA-256 of the original name before the suffix, so that two names
+    that clean to the same text still give distinct files (`~` is never kept from a name);
+    a name that is already clean is unchanged."""
+    if not re.fullmatch(r"(\.[A-Za-z0-9]+)*", suffix):
+        raise ValueError(f"not a file suffix: {suffix!r}")
+    clean = _UNSAFE_RUN.sub("_", name).lstrip(".-").rstrip(".")
+    room = MAX_FILE_NAME - len(suffix)
+    if clean == name and 0 < len(clean) <= room:
+        return name + suffix
+    digest = hashlib.sha256(name.encode("utf-8", "surrogatepass")).hexdigest()[:_HASH_CHARS]
+    clean = clean[:room - _HASH_CHARS - 1].rstrip(".") or "unnamed"
+    return f"{clean}~{digest}{suffix}"
+
+
+def path_in(folder: str | os.PathLike, name: str, suffix: str = "") -> Path:
+    """folder/`safe_file_name(name, suffix)`, checked to lie directly in `folder`."""
+    path = Path(folder) / safe_file_name(name, suffix)
+    if os.path.dirname(os.path.normpath(path)) != os.path.normpath(folder):
+        raise InputError(f"the file name built from {_short(name)!r} leaves its folder "
+                         f"{os.fspath(folder)!r}")
+    return path
+
+
+# -- output folders: a manifest, a lock, built aside and swapped in ----------------------------
+
+# Written last into every output folder: the command and every file it wrote (bytes, SHA-256).
+# An existing folder is replaced only if it is empty or holds exactly what its manifest lists.
+MANIFEST = "manifest.json"
+_MANIFEST_KEYS = {"written_by", "command", "files"}
+_WRITTEN_BY = "suspension-validation suite"
+
+
+@dataclass
+class _Claim:
+    """An output folder this process holds: the lock file's descriptor and path, the folders
+    created to hold the lock (removed again if left empty), the command writing it and the
+    identities of its inputs."""
+
+    fd: int
+    lock: Path
+    created: list[Path]
+    command: str
+    inputs: dict[tuple, str]
+
+
+_CLAIMS: dict[Path, _Claim] = {}
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _read_manifest(folder: Path) -> tuple[str, dict[str, tuple[int, str]]] | None:
+    """(command, {relative path: (bytes, sha256)}) of a folder's manifest, or None if it is
+    not one the suite wrote."""
+    try:
+        st = os.lstat(folder / MANIFEST)
+        if not stat.S_ISREG(st.st_mode):
+            return None
+        doc = read_json(folder / MANIFEST, what="manifest")
+    except (InputError, OSError):
+        return None
+    if not isinstance(doc, dict) or set(doc) != _MANIFEST_KEYS \
+            or doc["written_by"] != _WRITTEN_BY or not isinstance(doc["command"], str) \
+            or not isinstance(doc["files"], dict):
+        return None
+    listed = {}
+    for rel, entry in doc["files"].items():
+        parts = rel.split("/")
+        if not rel or rel == MANIFEST or any(p in ("", ".", "..") for p in parts) \
+                or not isinstance(entry, dict) or set(entry) != {"bytes", "sha256"} \
+                or isinstance(entry["bytes"], bool) or not isinstance(entry["bytes"], int) \
+                or not isinstance(entry["sha256"], str) \
+                or not re.fullmatch(r"[0-9a-f]{64}", entry["sha256"]):
+            return None
+        listed[rel] = (entry["bytes"], entry["sha256"])
+    return doc["command"], listed
+
+
+def _audit(root: Path, command: str | None, inputs: Mapping[tuple, str]
+           ) -> tuple[str | None, list[str]]:
+    """Whether the folder `root` may be replaced whole by `command` (None: by any command of
+    the suite): (None, the output folders of other runs nested in it, to carry over) if it
+    holds nothing but the files its manifest lists, unchanged (some may be gone), and such
+    nested output folders; (what is wrong, []) otherwise. Without a manifest, only nested
+    output folders may be there (a folder created to hold them)."""
+    try:
+        entries = sorted(os.listdir(root))
+    except OSError as exc:
+        return f"cannot be read ({exc.strerror or exc})", []
+    if not entries:
+        return None, []
+    by = command or "run of this suite"
+    written_by, listed = None, {}
+    if MANIFEST in entries:
+        manifest = _read_manifest(root)
+        if manifest is None:
+            return f"holds a {MANIFEST} that this suite did not write", []
+        written_by, listed = manifest
+        if command is not None and written_by != command:
+            return f"was written by {written_by}, not by {command}", []
+    unlisted = "" if written_by else f" (it has no {MANIFEST})"
+    folders = {"/".join(rel.split("/")[:i]) for rel in listed
+               for i in range(1, rel.count("/") + 1)}
+    nested: list[str] = []
+    device = os.lstat(root).st_dev
+    mounts = {Path(m).relative_to(root).as_posix() for m in _mount_points()
+              if Path(m).is_relative_to(root) and Path(m) != root}
+
+    def walk(folder: Path, prefix: str) -> str | None:
+        for name in sorted(os.listdir(folder)):
+            rel = prefix + name
+            if rel == MANIFEST:
+                continue
+            path = folder / name
+            st = os.lstat(path)
+            if inputs.get(("file", st.st_dev, st.st_ino)):
+                return f"holds {rel!r}, which is {inputs[('file', st.st_dev, st.st_ino)]}"
+            if st.st_dev != device or rel in mounts:
+                return f"holds {rel!r}, a mount point"
+            if stat.S_ISDIR(st.st_mode) and rel in folders:
+                problem = walk(path, rel + "/")
+                if problem:
+                    return problem
+            elif stat.S_ISDIR(st.st_mode) and os.path.lexists(path / MANIFEST):
+                problem, _ = _audit(path, None, inputs)
+                if problem:
+                    return f"holds {rel!r}, which {problem}"
+                nested.append(rel)
+            elif stat.S_ISREG(st.st_mode) and rel in listed:
+                size, digest = listed[rel]
+                if st.st_size != size or _sha256(path) != digest:
+                    return f"holds {rel!r}, changed since {written_by} wrote it"
+            else:
+                return f"holds {rel!r}, which no earlier {by} wrote{unlisted}"
+        return None
+
+    try:
+        problem = walk(root, "")
+    except OSError as exc:
+        return f"cannot be read ({exc.strerror or exc})", []
+    return problem, nested if problem is None else []
+
+
+def _mount_points() -> set[str]:
+    """Every mount point of this process (a bind mount of a folder of the same file system
+    has that folder's device: only the mount table tells it); empty where there is none."""
+    try:
+        with open("/proc/self/mountinfo", encoding="utf-8", errors="surrogateescape") as fh:
+            return {re.sub(r"\\([0-7]{3})", lambda m: chr(int(m.group(1), 8)), line.split()[4])
+                    for line in fh if len(line.split()) > 4}
+    except OSError:
+        return set()
+
+
+def _input_identities(inputs: Mapping[str, Sequence[str | os.PathLike]]) -> dict[tuple, str]:
+    out: dict[tuple, str] = {}
+    for option, paths in inputs.items():
+        for p in paths:
+            if p:
+                key = _identity(p)
+                if key[0] == "file":
+                    out.setdefault(key, f"the input {option} {os.fspath(p)!r}")
+    return out
+
+
+def _lock(option: str, given: Path, target: Path) -> tuple[int, Path, list[Path]]:
+    """Take the lock `.NAME.lock` beside the folder `target` (fcntl.flock, not waiting):
+    InputError if another run holds it. Creates the folders above `target` if missing."""
+    created = []
+    missing = target.parent
+    while not missing.exists():
+        created.append(missing)
+        missing = missing.parent
+    lock = target.parent / f".{target.name}.lock"
+    try:
+        for folder in reversed(created):
+            folder.mkdir()
+        while True:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC
+                         | os.O_NONBLOCK, 0o666 & ~_umask())
+            held = os.fstat(fd)
+            if not stat.S_ISREG(held.st_mode):
+                os.close(fd)
+                raise InputError(f"{option} {str(given)!r}: its lock {str(lock)!r} is not a "
+                                 f"regular file")
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                os.close(fd)
+                raise InputError(f"{option} {str(given)!r}: another run is writing this folder "
+                                 f"(it holds {str(lock)!r}); wait for it to end or choose "
+                                 f"another folder") from None
+            try:  # the run that held it may have removed it: hold the file at the path
+                now = os.stat(lock, follow_symlinks=False)
+            except FileNotFoundError:
+                os.close(fd)
+                continue
+            if (now.st_dev, now.st_ino) == (held.st_dev, held.st_ino):
+                os.ftruncate(fd, 0)
+                os.write(fd, f"{os.getpid()}\n".encode())
+                return fd, lock, created
+            os.close(fd)
+    except OSError as exc:
+        for folder in created:
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+        raise InputError(f"{option} {str(given)!r}: cannot create its lock {str(lock)!r} "
+                         f"({exc.strerror or exc})") from None
+
+
+def _release(target: Path) -> None:
+    claim = _CLAIMS.pop(target, None)
+    if claim is None:
+        return
+    with contextlib.suppress(OSError):
+        os.unlink(claim.lock)  # while still held: a run waiting on this file tries again
+    os.close(claim.fd)
+    for folder in claim.created:
+        with contextlib.suppress(OSError):
+            folder.rmdir()  # only if left empty (the run ended before its swap)
+
+
+def release_output_folders() -> None:
+    """Release every output folder this process claimed and did not swap in (a command that
+    failed between `check_output_folder` and `staged_folder`); `suite.cli.run` calls it."""
+    for target in list(_CLAIMS):
+        _release(target)
+
+
+def check_output_folder(option: str, path: str | os.PathLike, *, command: str,
                         inputs: Mapping[str, Sequence[str | os.PathLike]] = {}) -> Path:
-    """Refuse an output folder that cannot be built aside and swapped in (`staged_folder`):
-    a file or device where the folder should be, an existing folder that holds anything but
-    an earlier output of this command (none of `marker_files` in it: swapping it would delete
-    someone's files), an input inside it, or no writable folder to build it in."""
+    """Refuse an output folder that cannot be built aside and swapped in (`staged_folder`),
+    then claim it for this run (a lock held until the swap; `release_output_folders`).
+
+    Refused: a file or device where the folder should be; the working folder or a folder
+    holding it; an input inside it (by path or by inode); an existing folder that is not empty
+    and does not hold exactly what an earlier `command` wrote (its manifest, every other file
+    listed there and unchanged; output folders of other runs nested in it are carried over);
+    no writable folder to build it in; another run writing it."""
     given = Path(path)
     if os.fspath(path) == "":
         raise InputError(f"{option}: the path is empty")
-    target = _target(given)
-    if target.exists():
-        if not target.is_dir():
-            raise InputError(f"{option}: {str(given)!r} exists and is not a folder")
-        entries = os.listdir(target)
-        if entries and not any(m in entries for m in marker_files):
-            raise InputError(f"{option}: folder {str(given)!r} is not empty and holds no "
-                             f"earlier output ({', '.join(marker_files)}); it would be "
-                             f"replaced whole: choose a new or empty folder")
+    try:
+        target = _target(given)
+        cwd = Path(os.path.realpath(os.getcwd()))
+        if cwd.is_relative_to(target):
+            raise InputError(f"{option} {str(given)!r} is the working folder or holds it, and "
+                             f"an output folder is replaced whole: choose a new or empty folder")
         for opt, paths in inputs.items():
             for p in paths:
-                if _target(p).is_relative_to(target):
+                if p and _target(p).is_relative_to(target):
                     raise InputError(f"{opt} {os.fspath(p)!r} lies inside {option} "
                                      f"{str(given)!r}, which is replaced whole")
-    ancestor = target.parent
-    while not ancestor.exists():
-        ancestor = ancestor.parent
-    if not ancestor.is_dir():
-        raise InputError(f"{option}: {str(ancestor)!r} is not a folder")
+        if target.exists() and not target.is_dir():
+            raise InputError(f"{option}: {str(given)!r} exists and is not a folder")
+        if os.path.ismount(target) or str(target) in _mount_points():
+            raise InputError(f"{option}: {str(given)!r} is a mount point, which cannot be "
+                             f"replaced: choose a folder inside it")
+        ancestor = target.parent
+        while not ancestor.exists():
+            ancestor = ancestor.parent
+        if not ancestor.is_dir():
+            raise InputError(f"{option}: {str(ancestor)!r} is not a folder")
+    except InputError:
+        raise
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{option}: cannot use {_short(given)!r}: "
+                         f"{getattr(exc, 'strerror', None) or exc}") from None
     _probe_writable(option, ancestor)
+    if target in _CLAIMS:
+        raise InputError(f"{option} {str(given)!r}: this run already writes this folder")
+    fd, lock, created = _lock(option, given, target)
+    claim = _Claim(fd, lock, created, command, _input_identities(inputs))
+    _CLAIMS[target] = claim
+    if target.exists():
+        problem, _ = _audit(target, command, claim.inputs)
+        if problem:
+            _release(target)
+            raise InputError(f"{option}: folder {str(given)!r} {problem}; it would be replaced "
+                             f"whole: choose a new or empty folder")
     return given
 
 
+def _write_manifest(staging: Path, command: str) -> None:
+    listed = {}
+    for folder, dirs, names in os.walk(staging):
+        dirs.sort()
+        for name in sorted(names):
+            path = Path(folder) / name
+            rel = path.relative_to(staging).as_posix()
+            listed[rel] = {"bytes": path.stat().st_size, "sha256": _sha256(path)}
+    write_json(staging / MANIFEST, {"written_by": _WRITTEN_BY, "command": command,
+                                    "files": listed})
+
+
 @contextlib.contextmanager
-def staged_folder(path: str | os.PathLike) -> Iterator[Path]:
+def staged_folder(path: str | os.PathLike, *, command: str) -> Iterator[Path]:
     """Build an output folder aside and swap it in when the block completes: an interrupted
     or failed run leaves the old folder as it was (or none), never a mix of new and old files.
-    Yields the staging folder to write into."""
+    Yields the staging folder to write into; its manifest (`MANIFEST`) is written last.
+
+    The folder is claimed as `check_output_folder` does if it was not (InputError if it may
+    not be replaced), and checked again just before the swap: if it changed during the run
+    into a folder that may not be replaced, nothing is swapped (WriteError). Output folders
+    of other runs nested in the old folder are moved into the new one."""
     target = _target(path)
+    if target not in _CLAIMS:
+        check_output_folder("the output folder", path, command=command)
+    claim = _CLAIMS[target]
+    staging = None
     try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-        staging = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.partial-"))
-        os.chmod(staging, 0o777 & ~_umask())
-    except OSError as exc:
-        raise WriteError(f"could not create a folder beside {os.fspath(path)!r}: "
-                         f"{exc.strerror or exc}") from None
-    try:
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            staging = Path(tempfile.mkdtemp(dir=target.parent,
+                                            prefix=f".{target.name}.partial-"))
+            os.chmod(staging, 0o777 & ~_umask())
+        except OSError as exc:
+            raise WriteError(f"could not create a folder beside {os.fspath(path)!r}: "
+                             f"{exc.strerror or exc}") from None
         yield staging
-        with deferred_sigint():
-            old = None
-            if target.exists():
-                old = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.old-"))
-                os.rename(target, old / "previous")
-            os.rename(staging, target)
-            if old is not None:
-                shutil.rmtree(old, ignore_errors=True)
-    except OSError as exc:
-        raise WriteError(f"could not write the folder {os.fspath(path)!r}: "
-                         f"{exc.strerror or exc}") from None
+        try:
+            _write_manifest(staging, claim.command)
+            with deferred_sigint():
+                _swap(staging, target, path, claim)
+        except OSError as exc:
+            raise WriteError(f"could not write the folder {os.fspath(path)!r}: "
+                             f"{exc.strerror or exc}") from None
     finally:
-        if staging.exists():
+        if staging is not None and staging.exists():
             shutil.rmtree(staging, ignore_errors=True)
+        _release(target)
+
+
+def _swap(staging: Path, target: Path, path: str | os.PathLike, claim: _Claim) -> None:
+    """Rename `staging` to `target`, the old folder (re-checked) moved aside and removed, the
+    output folders nested in it carried over."""
+    if not os.path.lexists(target):
+        os.rename(staging, target)
+        return
+
+    def refuse(problem: str) -> WriteError:
+        return WriteError(f"could not replace the folder {os.fspath(path)!r}: it changed "
+                          f"during the run and now {problem} (nothing was replaced)")
+
+    problem, _ = _audit(target, claim.command, claim.inputs)
+    if problem:
+        raise refuse(problem)
+    old = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.old-"))
+    previous = old / "previous"
+    os.rename(target, previous)
+    carried: list[str] = []
+    try:
+        problem, nested = _audit(previous, claim.command, claim.inputs)  # nobody writes it now
+        if problem:
+            raise refuse(problem)
+        for rel in nested:
+            if os.path.lexists(staging / rel):
+                raise refuse(f"holds {rel!r}, a folder of another run where this one writes")
+            (staging / rel).parent.mkdir(parents=True, exist_ok=True)
+            os.rename(previous / rel, staging / rel)
+            carried.append(rel)
+        os.rename(staging, target)
+    except BaseException:
+        for rel in carried:
+            with contextlib.suppress(OSError):
+                os.rename(staging / rel, previous / rel)
+        with contextlib.suppress(OSError):
+            os.rename(previous, target)
+        if not previous.exists():
+            shutil.rmtree(old, ignore_errors=True)
+        raise
+    shutil.rmtree(old, ignore_errors=True)
 
 
 # -- reading ---------------------------------------------------------------------------------

@@ -164,7 +164,7 @@ def test_a_bad_output_folder_is_refused_before_any_work(command, tmp_path, capsy
         (["--out", str(tmp_path / "plain")], "is not a folder"),
         (["--out", str(tmp_path / "fifo")], "is not a folder"),
         (["--out", str(tmp_path / "plain" / "sub")], "is not a folder"),
-        (["--out", str(busy)], "holds no earlier output"),
+        (["--out", str(busy)], "holds 'thesis.tex', which no earlier validate"),
         (["--out", str(earlier), "--gains", str(earlier / "g.json")], "lies inside"),
     ]
     for argv, reason in cases:
@@ -472,8 +472,8 @@ def test_any_number_of_ctrl_c_during_design_writes_the_best_gains_once(workers, 
 
 def test_an_interrupted_envelope_leaves_the_earlier_folder_as_it_was(tmp_path):
     out = tmp_path / "env"
-    out.mkdir()
-    (out / "envelope.md").write_text("earlier")
+    with files.staged_folder(out, command="validate envelope") as folder:  # an earlier run's
+        (folder / "envelope.md").write_text("earlier")
     proc = subprocess.Popen([str(BIN / "validate"), "envelope", "--reduced", "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = proc.stderr.readline()
@@ -482,22 +482,23 @@ def test_an_interrupted_envelope_leaves_the_earlier_folder_as_it_was(tmp_path):
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == EXIT_INTERRUPTED and "Traceback" not in stderr, stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["env"]  # no staging folder left
-    assert [p.name for p in out.iterdir()] == ["envelope.md"]
+    assert sorted(p.name for p in out.iterdir()) == ["envelope.md", "manifest.json"]
     assert (out / "envelope.md").read_text() == "earlier"
 
 
 def test_a_staged_folder_swaps_in_only_when_complete(tmp_path):
     out = tmp_path / "report"
-    out.mkdir()
-    (out / "report.md").write_text("earlier")
-    with pytest.raises(KeyboardInterrupt), files.staged_folder(out) as folder:
+    with files.staged_folder(out, command="validate report") as folder:
+        files.write_text(folder / "report.md", "earlier")
+    with pytest.raises(KeyboardInterrupt), files.staged_folder(out, command="validate report") \
+            as folder:
         files.write_text(folder / "report.md", "new")
         files.write_text(folder / "half.png", "half")
         raise KeyboardInterrupt  # Ctrl-C in the middle of writing the figures
     assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
-    assert sorted(p.name for p in out.iterdir()) == ["report.md"]
+    assert sorted(p.name for p in out.iterdir()) == ["manifest.json", "report.md"]
     assert (out / "report.md").read_text() == "earlier"
-    with files.staged_folder(out) as folder:
+    with files.staged_folder(out, command="validate report") as folder:
         files.write_text(folder / "report.md", "new")
     assert (out / "report.md").read_text() == "new"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 
 from designer.cli.certify import add_vehicle_arguments
 from suite import cli, files
@@ -35,6 +36,9 @@ def run(args: argparse.Namespace) -> int:
     cli.count("--seed", args.seed, minimum=0)
     if args.json is not None:
         files.check_output_file("--json", args.json)
+        files.check_distinct({"--json": args.json},
+                             {"--vehicle": [args.vehicle] if args.vehicle and
+                              os.path.exists(args.vehicle) else []})
     from designer.bench import format_bench
     from designer.bench import run_bench as measure
     from designer.vehicle import load_vehicle

@@ -12,7 +12,6 @@ from designer.parameters import DEFAULT_GAMMA2
 from suite import cli, files
 from suite.errors import EXIT_OK, EXIT_VERDICT, InputError
 
-COMPARE_FILES = ("compare.md", "compare.json")
 # Built-in names first; anything else in --controllers is a controller file.
 BUILTIN_HELP = "paper-state, paper-output, lqr, skyhook, hinf"
 MAX_TESTS = 200
@@ -123,7 +122,7 @@ def config_from_args(args: argparse.Namespace, *, progress=None):
 def run(args: argparse.Namespace) -> int:
     """Check the inputs and the output folder, compute the comparison, swap the folder in,
     print the leaderboard."""
-    files.check_output_folder("--out", args.out, marker_files=COMPARE_FILES,
+    files.check_output_folder("--out", args.out, command="validate compare",
                               inputs={**options.input_files(args),
                                       "--controllers": _selection(args)[1]})
     start = time.perf_counter()
@@ -140,7 +139,7 @@ def run(args: argparse.Namespace) -> int:
         if runner is not None:
             runner.close()
     command = options.command_line(args)
-    with files.staged_folder(args.out) as folder:
+    with files.staged_folder(args.out, command="validate compare") as folder:
         written = write_compare(result, folder, versions=options.versions(), command=command,
                                 wall_time_s=time.perf_counter() - start)
     cli.echo(text.compare_table(result))

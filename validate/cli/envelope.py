@@ -11,8 +11,6 @@ from designer.parameters import DEFAULT_GAMMA2
 from suite import cli, files
 from suite.errors import EXIT_OK, InputError
 
-ENVELOPE_FILES = ("envelope.md", "envelope.json")
-
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Options of `validate envelope`."""
@@ -50,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
                          f"--actuator-force-limit-n F")
     delay_s = options.delay_from_args(args.delay_ms, env.ENVELOPE_TIMESTEP_S)
     controllers = options.controllers_from_args(args, "all", name_by_role=True)
-    files.check_output_folder("--out", args.out, marker_files=ENVELOPE_FILES,
+    files.check_output_folder("--out", args.out, command="validate envelope",
                               inputs=options.input_files(args))
     options.check_cluster_arguments(args)
 
@@ -65,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if runner is not None:
             runner.close()
-    with files.staged_folder(args.out) as folder:
+    with files.staged_folder(args.out, command="validate envelope") as folder:
         written = write_envelope(result, folder)
     cli.echo(text.envelope_summary(result))
     cli.echo(f"written {len(written)} files (figures, JSON); the tables and findings:")

@@ -12,8 +12,6 @@ import validate.cli.options as options
 from suite import cli, files
 from suite.errors import EXIT_OK, InputError
 
-JITTER_FILES = ("jitter.md", "jitter.json")
-
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Options of `validate jitter`."""
@@ -48,14 +46,14 @@ def run(args: argparse.Namespace) -> int:
     vehicle = options.vehicle_from_args(args)
     note = _note(args, vehicle)
     sweep = jitter_sweep(vehicle, reduced=args.reduced)
-    files.check_output_folder("--out", args.out, marker_files=JITTER_FILES,
+    files.check_output_folder("--out", args.out, command="validate jitter",
                               inputs=options.input_files(args))
 
     from validate.present import text
     from validate.present.folders import write_jitter
 
     result = run_jitter(sweep, progress=options.progress)
-    with files.staged_folder(args.out) as folder:
+    with files.staged_folder(args.out, command="validate jitter") as folder:
         written = write_jitter(result, folder, vehicle_name=vehicle.name, note=note)
     cli.echo(text.jitter_summary(result, vehicle_name=vehicle.name, note=note))
     cli.echo(f"written {len(written)} files (figure, JSON); the tables and findings:")

@@ -10,8 +10,6 @@ import validate.cli.options as options
 from suite import cli, files
 from suite.errors import EXIT_OK, EXIT_VERDICT, InputError
 
-REPORT_FILES = ("report.md", "report.json")
-
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Options of `validate report`."""
@@ -59,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     the folder in, print the summary."""
     config = config_from_args(args)
     config.check()  # every scenario of the report within the work caps, before any work
-    files.check_output_folder("--out", args.out, marker_files=REPORT_FILES,
+    files.check_output_folder("--out", args.out, command="validate report",
                               inputs=options.input_files(args))
     options.check_cluster_arguments(args)
 
@@ -78,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
                         *(f"--gains {g}" for g in args.gains),
                         *(["--reduced"] if args.reduced else []), f"--seed {args.seed}",
                         f"--random-timestep-s {args.random_timestep_s:g}"])
-    with files.staged_folder(args.out) as folder:
+    with files.staged_folder(args.out, command="validate report") as folder:
         written = write_report(result, folder, versions=options.versions(), command=command,
                                wall_time_s=time.perf_counter() - start)
     cli.echo(text.summary_lines(result))
