@@ -26,7 +26,6 @@ controller (and `save_controller` writes it).
 
 from __future__ import annotations
 
-import contextlib
 import copy
 import hashlib
 import importlib.util
@@ -36,7 +35,6 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -200,9 +198,13 @@ def _load_module(path: Path, *, where: str):
     module = importlib.util.module_from_spec(loader)
     sys.modules[module_name] = module  # as importlib's recipe does (dataclasses look it up)
     try:
-        loader.loader.exec_module(module)
+        _within_budget(loader.loader.exec_module, (module,), PYTHON_LOAD_BUDGET_S)
     except KeyboardInterrupt:
         raise
+    except _Overran:
+        sys.modules.pop(module_name, None)
+        raise PythonLoadError(f"{where}: running {str(path)!r} took over "
+                              f"{PYTHON_LOAD_BUDGET_S:g} s and was stopped") from None
     except BaseException as exc:  # SystemExit too: the user's file ends nothing but itself
         sys.modules.pop(module_name, None)
         raise PythonLoadError(f"{where}: running {str(path)!r} raised "
@@ -258,9 +260,12 @@ MAX_PYTHON_FILE_BYTES = 1 << 20
 
 def _construct(cls: type, where: str) -> Any:
     try:
-        return cls()
+        return _within_budget(cls, (), PYTHON_LOAD_BUDGET_S)
     except KeyboardInterrupt:
         raise
+    except _Overran:
+        raise PythonLoadError(f"{where}: {cls.__name__}() took over {PYTHON_LOAD_BUDGET_S:g} s "
+                              f"and was stopped") from None
     except BaseException as exc:
         raise PythonLoadError(f"{where}: {cls.__name__}() raised {type(exc).__name__}: "
                               f"{_first_line(exc)}") from None
@@ -327,52 +332,94 @@ class PythonController:
                 "code": self.factory.describe(), "C_y": self.C_y.tolist()}
 
 
-# A step() or reset() that runs longer than this is stopped: in the main thread by SIGALRM
+# A step() or reset() that runs longer than this is stopped: in the main thread by a watchdog
 # (a sleep or a Python loop is interrupted), in any other thread (a Dask worker's) when it
 # returns. A quarter-car step is microseconds; a second is a hang, not a slow controller.
 PYTHON_STEP_BUDGET_S = 1.0
+# Loading the file and building the object may import heavy libraries (a network's weights).
+PYTHON_LOAD_BUDGET_S = 60.0
 
 
 class _Overran(BaseException):
-    """Raised into a step() that overran its budget (not an Exception: a bare `except
-    Exception` in the user's code does not swallow it)."""
+    """Raised into a call that overran its budget (not an Exception: a bare `except Exception`
+    in the user's code does not swallow it)."""
 
 
-@contextlib.contextmanager
-def _budget(seconds: float) -> Iterator[None]:
+class _Watchdog:
+    """Stops a call in the main thread that runs past its deadline: a daemon thread polls the
+    deadline and sends SIGALRM to the main thread, whose handler raises _Overran into the call.
+    A step costs two attribute writes (a timer set and cleared per step cost 17-60 us here,
+    ten times a Python controller's step). Started on first use in each process; the
+    handler passes a SIGALRM that is not its own to the handler it replaced."""
+
+    POLL_S = 0.02
+
+    def __init__(self) -> None:
+        self.deadline: float | None = None
+        self._pid: int | None = None
+        self._previous: Any = None
+
+    def arm(self, seconds: float) -> None:
+        if self._pid != os.getpid():  # first use, or a forked child (threads do not fork)
+            self._start()
+        self.deadline = time.monotonic() + seconds
+
+    def disarm(self) -> None:
+        self.deadline = None
+
+    def _start(self) -> None:
+        self._previous = signal.signal(signal.SIGALRM, self._on_alarm)
+        self._pid = os.getpid()
+        threading.Thread(target=self._watch, args=(threading.main_thread().ident,),
+                         name="python-controller-watchdog", daemon=True).start()
+
+    def _on_alarm(self, signum, frame) -> None:
+        deadline = self.deadline
+        if deadline is not None and time.monotonic() >= deadline:
+            self.deadline = None
+            raise _Overran
+        if callable(self._previous):
+            self._previous(signum, frame)
+
+    def _watch(self, main_ident: int) -> None:
+        while True:
+            time.sleep(self.POLL_S)
+            deadline = self.deadline
+            if deadline is not None and time.monotonic() >= deadline:
+                signal.pthread_kill(main_ident, signal.SIGALRM)
+
+
+_WATCHDOG = _Watchdog()
+
+
+def _within_budget(call: Any, args: tuple, seconds: float) -> Any:
     if threading.current_thread() is not threading.main_thread():
         start = time.monotonic()
-        yield
+        value = call(*args)
         if time.monotonic() - start > seconds:
             raise _Overran
-        return
-
-    def _alarm(signum, frame):
-        raise _Overran
-
-    previous = signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
+        return value
+    _WATCHDOG.arm(seconds)
     try:
-        yield
+        return call(*args)
     finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
+        _WATCHDOG.disarm()
 
 
-def checked_call(call: Any, *args: Any, where: str, method: str) -> Any:
+def checked_call(call: Any, *args: Any, where: str, method: str,
+                 budget_s: float = PYTHON_STEP_BUDGET_S) -> Any:
     """`call(*args)` of a Python controller within its budget; ControllerError naming `where`
     and `method` if it raises, calls sys.exit or overruns (KeyboardInterrupt passes)."""
     try:
-        with _budget(PYTHON_STEP_BUDGET_S):
-            return call(*args)
+        return _within_budget(call, args, budget_s)
     except _Overran:
-        raise ControllerError(f"{where}: {method}() ran past its budget of "
-                              f"{PYTHON_STEP_BUDGET_S:g} s and was stopped") from None
+        raise ControllerError(f"{where}: {method}() ran past its budget of {budget_s:g} s and "
+                              f"was stopped") from None
     except KeyboardInterrupt:
         raise
     except SystemExit as exc:
         raise ControllerError(f"{where}: {method}() called sys.exit({exc.code!r})") from None
-    except Exception as exc:
+    except BaseException as exc:
         raise ControllerError(f"{where}: {method}() raised {type(exc).__name__}: "
                               f"{_first_line(exc)}") from None
 

@@ -239,15 +239,18 @@ def test_the_api_takes_a_class_or_an_object_and_never_a_name_of_code(code_dir):
 
 # -- 4. a misbehaving python controller is a clear finding ------------------------------------
 
-@pytest.mark.parametrize("behaviour, needle", [
-    ("raise", "step() raised RuntimeError: sensor fault"),
-    ("none", "step() returned None"),
-    ("list", "step() returned [1.0, 2.0, 3.0] (list)"),
-    ("nan", "step() returned nan"),
-    ("exit", "step() called sys.exit(0)"),
-    ("string", "step() returned '12' (str)"),
-])
-@pytest.mark.parametrize("command", ["bump", "random"])
+MISBEHAVIOURS = {"raise": "step() raised RuntimeError: sensor fault",
+                 "none": "step() returned None",
+                 "list": "step() returned [1.0, 2.0, 3.0] (list)",
+                 "nan": "step() returned nan",
+                 "exit": "step() called sys.exit(0)",
+                 "string": "step() returned '12' (str)"}
+
+
+# Every misbehaviour on the bump; two on the random roads (the batched loop's path).
+@pytest.mark.parametrize("command, behaviour, needle", [
+    *(("bump", b, n) for b, n in MISBEHAVIOURS.items()),
+    *(("random", b, MISBEHAVIOURS[b]) for b in ("raise", "nan"))])
 def test_a_step_that_misbehaves_mid_run_is_exit_4_naming_the_controller_and_step(
         code_dir, behaviour, needle, command, capsys):
     argv = [command, "--mass", "256", "--controller", "passive", "--no-recording",

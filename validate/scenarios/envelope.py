@@ -201,7 +201,10 @@ class RobustnessRow:
 def _robustness_rows(runs: Sequence[tuple[Controller, QuarterCar, float, float]], *,
                      timestep_s: float, bump: Bump) -> list[RobustnessRow]:
     """The bump for each (controller, true car, estimated mass, delay), batched on both
-    models (validate.sim.batch); a diverged run is a row marked diverged, never numbers."""
+    models (validate.sim.batch); a diverged run is a row marked diverged, never numbers.
+    No runs (a Python controller has no delay margin to map up to) is no rows."""
+    if not runs:
+        return []
     road = sample(bump, duration_s=bump.duration_s + SETTLE_AFTER_BUMP_S, timestep_s=timestep_s)
     F = ControlLaw([c for c, *_ in runs], [est for _, _, est, _ in runs], timestep_s=timestep_s)
     d = np.array([delay_steps(tau, timestep_s) for *_, tau in runs])
