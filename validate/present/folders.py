@@ -1,6 +1,7 @@
 """Output folders: the files of `validate report`, `validate envelope`, `validate compare` and
 `validate jitter`, written into a folder that `suite.files.staged_folder` swaps in when
-complete."""
+complete (with the manifest of every file, written last). Every file name here is fixed by
+the code (a figure's number, a built-in controller's role), never taken from a file."""
 
 from __future__ import annotations
 

@@ -1,5 +1,7 @@
 """Default names of recordings, from the scenario alone: known before any simulation, so the
-path can be checked before the work."""
+path can be checked before the work. They hold names from files (controllers, vehicles, load
+cases): `validate.cli.options.recording_path` makes them safe (`suite.files.path_in`) before
+any path is built from them."""
 
 from __future__ import annotations
 
