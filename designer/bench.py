@@ -93,17 +93,25 @@ def _worker_eval(K: np.ndarray, n: int) -> tuple[int, float, float]:
 
 def _throughput(problem, K: np.ndarray, *, processes: int, evaluations: int) -> dict[str, Any]:
     import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
+
+    from suite.cluster import close_pool, process_pool
 
     chunk = max(1, evaluations // (4 * processes))
-    with ProcessPoolExecutor(processes, mp_context=mp.get_context("spawn"),
-                             initializer=_worker_init, initargs=(problem,)) as pool:
+    # Workers that ignore the interrupts and end with this process; an interrupted measurement
+    # kills them at once instead of running every queued evaluation first.
+    pool = process_pool(processes, mp_context=mp.get_context("spawn"),
+                        initializer=_worker_init, initargs=(problem,))
+    try:
         # Warm up every worker (build + compile) outside the timed window.
         list(pool.map(_worker_eval, [K] * processes * 2, [1] * processes * 2))
         t0 = time.perf_counter()
         done = list(pool.map(_worker_eval, [K] * math.ceil(evaluations / chunk),
                              [chunk] * math.ceil(evaluations / chunk)))
         wall = time.perf_counter() - t0
+    except BaseException:
+        close_pool(pool, now=True)
+        raise
+    close_pool(pool)
     n = sum(d[0] for d in done)
     return {"processes": processes, "evaluations": n, "wall_s": wall,
             "ms_per_evaluation": 1e3 * wall / n,

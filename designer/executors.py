@@ -15,10 +15,8 @@ from __future__ import annotations
 
 import math
 import os
-import signal
 import time
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -128,10 +126,10 @@ def _problem_for(factory: ProblemFactory) -> Problem:
 
 
 def _init_pool_worker(factory: ProblemFactory) -> None:
-    """Process-pool initializer: build the problem once; leave Ctrl-C to the parent, which
-    then keeps its best gains instead of every worker dying with a traceback."""
+    """Process-pool initializer: build the problem once. The worker leaves the interrupts
+    (Ctrl-C, SIGTERM, SIGHUP) to the parent, which then keeps its best gains instead of every
+    worker dying with a traceback, and ends with it (suite.cluster.process_pool)."""
     global _POOL_FACTORY
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _POOL_FACTORY = factory
     _problem_for(factory)
 
@@ -192,19 +190,22 @@ class SerialExecutor:
 
 
 class LocalPoolExecutor:
-    """A concurrent.futures process pool; each worker builds the problem in its initializer."""
+    """A local process pool (suite.cluster.process_pool: its workers ignore the interrupts and
+    end with this process); each worker builds the problem in its initializer. After an
+    interrupted `map_chunks` the pool still serves `certificate` (the best gains so far);
+    `close` waits for the running chunks."""
 
     def __init__(self, factory: ProblemFactory, *, n_workers: int | None = None):
         self.n_workers = int(n_workers or os.cpu_count() or 1)
         self.description = f"process pool, {self.n_workers} workers"
-        self._pool = ProcessPoolExecutor(max_workers=self.n_workers,
-                                         initializer=_init_pool_worker, initargs=(factory,))
+        self._pool = cluster.process_pool(self.n_workers, initializer=_init_pool_worker,
+                                          initargs=(factory,))
 
     def map_chunks(self, chunks: Sequence[np.ndarray]) -> list[np.ndarray]:
         futures = [self._pool.submit(_evaluate_chunk_in_pool, c) for c in chunks]
         try:
             return [f.result() for f in futures]
-        except BaseException:  # Ctrl-C: drop the queued work so the pool is free at once
+        except BaseException:  # an interrupt: drop the queued work so the pool is free soon
             for f in futures:
                 f.cancel()
             raise
@@ -213,7 +214,7 @@ class LocalPoolExecutor:
         return self._pool.submit(_certificate_in_pool, K).result()
 
     def close(self) -> None:
-        self._pool.shutdown(wait=True, cancel_futures=True)
+        cluster.close_pool(self._pool)
 
 
 def check_scheduler_address(address: str) -> str:

@@ -3,7 +3,8 @@
 A command line is a tuple of `Command`s, one module each (`designer/cli/certify.py`, ...),
 run by `run`: parse, call `command.run(args)`, and turn the outcome into its exit code
 (`suite.errors`): an `InputError` is one line and exit 2, a `WriteError` one line and exit 3,
-Ctrl-C exit 130. Commands raise; they do not print errors. Heavy imports (mujoco, cvxpy,
+an interrupt exit 130: SIGTERM and SIGHUP interrupt a command as Ctrl-C (SIGINT) does
+(`suite.signals`). Commands raise; they do not print errors. Heavy imports (mujoco, cvxpy,
 rerun, matplotlib) belong inside `Command.run`, so `--help` is instant.
 
 `echo` prints to stdout and survives a closed or broken pipe (`validate bump ... | head -1`):
@@ -15,12 +16,12 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import signal
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import NoReturn
 
+from suite import signals
 from suite.errors import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
@@ -66,9 +67,11 @@ def run(prog: str, description: str, commands: Sequence[Command],
         argv: Sequence[str] | None = None, *, console: bool = False) -> int:
     """Parse `argv` (default sys.argv[1:]) and run the chosen command; returns its exit code.
 
-    `console` (the console scripts): once the command has ended, Ctrl-C is ignored, so that a
-    Ctrl-C arriving while the process exits cannot turn a kept result (say, gains written
-    after an interrupted search, exit 130) into a death by signal."""
+    SIGINT, SIGTERM and SIGHUP raise KeyboardInterrupt while the command runs
+    (`suite.signals.interrupts_raise`). `console` (the console scripts): once the command has
+    ended, they are ignored, so that a signal arriving while the process exits cannot turn a
+    kept result (say, gains written after an interrupted search, exit 130) into a death by
+    signal."""
     parser = build_parser(prog, description, commands)
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
@@ -77,7 +80,8 @@ def run(prog: str, description: str, commands: Sequence[Command],
         return int(exc.code or 0)
     args.argv = argv
     try:
-        return int(args.run(args))
+        with signals.interrupts_raise(then_ignore=console):
+            return int(args.run(args))
     except InputError as exc:
         warn(f"{prog} {args.command}: error: {exc}")
         return EXIT_BAD_INPUT
@@ -85,14 +89,13 @@ def run(prog: str, description: str, commands: Sequence[Command],
         warn(f"{prog} {args.command}: error: the work was done but {exc}")
         return EXIT_WRITE_FAILED
     except KeyboardInterrupt:
-        warn(f"{prog} {args.command}: interrupted")
+        by = signals.last_interrupt()
+        warn(f"{prog} {args.command}: interrupted{f' by {by}' if by else ''}")
         return EXIT_INTERRUPTED
     finally:
         files = sys.modules.get("suite.files")
         if files is not None:  # output folders claimed by a command that ended before its swap
             files.release_output_folders()
-        if console:
-            signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def entry_points(prog: str, description: str, commands: Sequence[Command]):

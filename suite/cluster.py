@@ -6,6 +6,12 @@ of `validate` (report, envelope, compare) split their work into such tasks (one 
 slice of the random roads); the same split runs everywhere, so a run on Dask gives the
 numbers of the local run. Dask is optional (`pip install .[dask]`) and imported only when a
 scheduler address is given; `designer.executors` connects through `connect` too.
+
+Local worker processes come from `process_pool` (every local pool of the suite): they leave
+SIGINT, SIGTERM and SIGHUP to the parent and exit as soon as the parent is gone, however it
+ended (`suite.signals.detach_worker`). `close_pool` ends them: after the running tasks, or at
+once when the results are no longer wanted (an interrupt: the tasks compute, they write
+nothing).
 """
 
 from __future__ import annotations
@@ -15,17 +21,20 @@ import itertools
 import logging
 import os
 import re
-import signal
+import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
 
+from suite import signals
 from suite.errors import ClusterError, InputError
 
 # A scheduler that does not answer within this time is reported as unreachable (exit 2)
 # rather than leaving the command waiting; a live scheduler on a network answers in
 # milliseconds, so a few seconds is generous.
 DASK_CONNECT_TIMEOUT_S = 3.0
+# Workers ended at once (`close_pool(..., now=True)`) are waited for this long at most [s].
+WORKER_EXIT_TIMEOUT_S = 5.0
 # What `--scheduler` accepts: a Dask comm address with a host and a port.
 SCHEDULER_ADDRESS = re.compile(r"^(tcp|tls)://(\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.-]+):(\d{1,5})$")
 
@@ -93,9 +102,38 @@ def run_tasks(runner: TaskRunner | None, function: Callable[..., Any],
     return runner.map(call, tasks, progress=progress, what=what)
 
 
-def _ignore_sigint() -> None:
-    """Pool workers leave Ctrl-C to the parent (one message, not one traceback per worker)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+def _start_worker(parent_pid: int, initializer: Callable[..., Any] | None,
+                  initargs: tuple[Any, ...]) -> None:
+    signals.detach_worker(parent_pid)
+    if initializer is not None:
+        initializer(*initargs)
+
+
+def process_pool(n_workers: int, *, initializer: Callable[..., Any] | None = None,
+                 initargs: tuple[Any, ...] = (), mp_context: Any = None) -> ProcessPoolExecutor:
+    """A ProcessPoolExecutor of `n_workers` whose workers leave the interrupts to this process
+    and end with it (`suite.signals.detach_worker`), then run `initializer(*initargs)`."""
+    return ProcessPoolExecutor(max_workers=n_workers, mp_context=mp_context,
+                               initializer=_start_worker,
+                               initargs=(os.getpid(), initializer, tuple(initargs)))
+
+
+def close_pool(pool: ProcessPoolExecutor, *, now: bool = False) -> None:
+    """Shut `pool` down: its queued tasks are dropped; the running ones are waited for, or,
+    with `now` (an interrupt: their results are no longer wanted), the workers are killed and
+    reaped at once (they ignore SIGTERM, see `process_pool`)."""
+    if not now:
+        pool.shutdown(wait=True, cancel_futures=True)
+        return
+    workers = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in workers:
+        with contextlib.suppress(OSError, ValueError):
+            process.kill()
+    deadline = time.monotonic() + WORKER_EXIT_TIMEOUT_S
+    for process in workers:
+        with contextlib.suppress(OSError, ValueError, AssertionError):
+            process.join(max(0.0, deadline - time.monotonic()))
 
 
 class TaskRunner:
@@ -104,6 +142,7 @@ class TaskRunner:
 
     def __init__(self, *, scheduler: str | None = None, n_workers: int | None = None):
         self._pool = self._client = None
+        self._abandoned = False  # a map was interrupted: its running tasks are not wanted
         if scheduler:
             self._client = connect(scheduler)
             self.n_workers = max(1, sum(self._client.nthreads().values()))
@@ -147,22 +186,22 @@ class TaskRunner:
                 self._client.cancel(futures)
                 raise
         if self._pool is None:
-            self._pool = ProcessPoolExecutor(max_workers=self.n_workers,
-                                             initializer=_ignore_sigint)
+            self._pool = process_pool(self.n_workers)
         futures = [self._pool.submit(function, a) for a in arguments]
         try:
             for k, future in enumerate(as_completed(futures), 1):
                 future.result()  # raise a task's error at once
                 done(k)
             return [f.result() for f in futures]
-        except BaseException:  # Ctrl-C or a failed task: drop the queued work at once
+        except BaseException:  # an interrupt or a failed task: drop the queued work at once
             for f in futures:
                 f.cancel()
+            self._abandoned = True
             raise
 
     def close(self) -> None:
         if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
+            close_pool(self._pool, now=self._abandoned)
             self._pool = None
         if self._client is not None:
             self._client.close()

@@ -117,8 +117,9 @@ def case_and_settings_from_args(args: argparse.Namespace):
 
 def run(args: argparse.Namespace) -> int:
     """0 if the designed gains are certified, 1 if not, 2 on bad input, 3 if the file could
-    not be written, 130 on Ctrl-C (the best gains so far are written, marked "interrupted",
-    if any were evaluated; nothing otherwise)."""
+    not be written, 130 on an interrupt (Ctrl-C, SIGTERM or SIGHUP: the best gains so far
+    are written once, marked "interrupted", if any were evaluated; nothing otherwise; the
+    worker processes end with the command)."""
     from designer.executors import check_scheduler_address
     from designer.search import check_work, design, write_design
 
@@ -130,8 +131,9 @@ def run(args: argparse.Namespace) -> int:
     files.check_distinct({"--out": args.out}, {"--C": [C_file] if C_file else [],
                                                "--vehicle": [args.vehicle] if args.vehicle and
                                                os.path.exists(args.vehicle) else []})
-    # Ctrl-C outside the search itself is only counted: the search keeps its best so far on
-    # the first one (designer.search.design), and the write below is never cut short.
+    # An interrupt (Ctrl-C, SIGTERM, SIGHUP) outside the search itself is only counted: the
+    # search keeps its best so far on the first one (designer.search.design), and the write
+    # below is never cut short.
     with signals.deferred_sigint() as late:
         try:
             result = design(case, method=args.method, settings=settings, seed=args.seed,
@@ -158,4 +160,4 @@ COMMAND = cli.Command(
     description="Search gains K_i minimising the certified gamma1 (eq. (41)) by the paper's "
                 "GA (Section 3, Fig. 2) or CMA-ES, on a local process pool or a Dask cluster. "
                 "Exit 0 certified, 1 not certified, 2 bad input, 3 not written, 130 "
-                "interrupted (best so far written).")
+                "interrupted by Ctrl-C, SIGTERM or SIGHUP (best so far written).")
