@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 
 from designer.parameters import GRAVITY_M_PER_S2, QuarterCar
+from mjcf import mujoco_log  # noqa: F401  (MuJoCo's warnings recorded, not printed or logged)
 from mjcf.errors import ModelError
 
 QUARTER_CAR_XML = Path(__file__).with_name("quarter_car.xml")

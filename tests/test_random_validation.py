@@ -203,7 +203,8 @@ def test_validate_random_reports_unstable_gains_as_diverged(tmp_path, capsys, un
     assert code == EXIT_VERDICT
     assert "DIVERGED" in capsys.readouterr().out
     doc = json.loads(out.read_text())
-    assert doc["diverged"] is True and "nan" not in out.read_text().lower()
+    assert doc["diverged"] is True  # and no NaN or Infinity (MuJoCo's words may say "Nan"):
+    json.loads(out.read_text(), parse_constant=lambda c: pytest.fail(f"{c} in the JSON"))
     state = [r for r in doc["results"] if r["controller"] == "state"]
     assert all(r["diverged"] and r["rms"]["sprung_accel_m_per_s2"] is None for r in state)
 

@@ -67,7 +67,8 @@ def test_unstable_gains_are_reported_as_diverged(tmp_path, capsys, unstable_stat
     assert "DIVERGED" in capsys.readouterr().out
     doc = json.loads(out.read_text())
     assert doc["diverged"] is True and all("diverged" in r for r in doc["results"])
-    assert "nan" not in out.read_text().lower()
+    # no NaN or Infinity as numbers (MuJoCo's words in a divergence reason may say "Nan")
+    json.loads(out.read_text(), parse_constant=lambda c: pytest.fail(f"{c} in the JSON"))
 
 
 BAD_INPUTS = [

@@ -295,7 +295,7 @@ def _batched_outcomes(scenarios: Sequence[BumpScenario], progress: Callable[[str
         car, d = scenario.car, int(steps[j])
         failed = {m: b.diverged[j] and b.diverged[j].replace(
             "rollout", f"rollout of {controller.name!r}", 1) for m, b in batches.items()}
-        if failed["linear"]:  # both reasons when both diverged (MuJoCo's own words in its)
+        if failed["linear"]:  # both reasons when both diverged (MuJoCo's own words in the second)
             out[i].append(Outcome(controller, None, None, None, "; ".join(
                 r for r in (failed["linear"], failed["mujoco"]) if r)))
             continue

@@ -13,7 +13,9 @@ The loop is the one of `validate.sim.rollout` (read its docstring), step for ste
 Divergence checks are those of the single rollouts (MuJoCo warning counters, finiteness, the
 `DIVERGED_DEFLECTION_M` bound, every `DIVERGENCE_CHECK_EVERY_STEPS` steps and at the end),
 but per simulation: a diverged simulation is reported in `BatchTrajectories.diverged` with
-the message the single rollout would raise, and the others carry on.
+the message the single rollout would raise, and the others carry on (so does the diverged
+one: a warning MuJoCo gives later is appended to its message at the end, in MuJoCo's words;
+the batch's native threads report to the same recording handler, mjcf.mujoco_log).
 
 `tests/test_random_validation.py` checks batch == `rollout_mujoco` / `rollout_linear` to 1e-9.
 Each simulation has its own model (a QuarterCarModel per sprung mass, shared where equal),
@@ -48,6 +50,7 @@ from designer.parameters import (
     UNSPRUNG_VELOCITY,
     QuarterCar,
 )
+from mjcf import mujoco_log
 from mjcf.quarter_car import QuarterCarModel
 from validate.sim.controllers import ControlLaw
 from validate.sim.delay import DelayProfile
@@ -258,7 +261,7 @@ def rollout_mujoco_batch(models: Sequence[QuarterCarModel], control: np.ndarray 
         ctrl[:, 0] = _delayed(commanded, k, d, rows)  # the control history buffer
         if not _advance(batch, qc0, sensordata, k, n, dt, diverged, x, accel, force):
             break
-    _check_batch(batch, x, diverged, n * dt)
+    _check_batch(batch, x, diverged, n * dt, final=True)
     return BatchTrajectories("mujoco", np.arange(n + 1) * dt, x, accel, force, commanded, z,
                              tuple(diverged))
 
@@ -327,12 +330,18 @@ def _call(method, diverged: list[str | None], time_s: float) -> None:
 
 
 def _check_batch(batch: Batch, state: np.ndarray, diverged: list[str | None],
-                 time_s: float) -> None:
-    warnings = batch.warning[..., 1].sum(axis=1)  # mjWarningStat = (lastinfo, number)
-    for i in np.flatnonzero(warnings):
+                 time_s: float, *, final: bool = False) -> None:
+    """Mark the simulations MuJoCo warned about (in MuJoCo's words, mjcf.mujoco_log) or whose
+    state left the bounds. `final` (the end of the run): a simulation marked by the bounds
+    that MuJoCo warned about later (it kept stepping) gets MuJoCo's words appended."""
+    table = batch.warning  # (nsim, nwarning, 2): mjWarningStat = (lastinfo, number)
+    for i in np.flatnonzero(table[..., 1].sum(axis=1)):
+        warned = mujoco_log.describe(table[i])
         if diverged[i] is None:
-            diverged[i] = (f"mujoco rollout diverged by t = {time_s:.3f} s ({int(warnings[i])} "
-                           f"MuJoCo warning(s); MuJoCo resets the state on these)")
+            diverged[i] = (f"mujoco rollout diverged by t = {time_s:.3f} s ({warned}; MuJoCo "
+                           f"resets the state on these)")
+        elif final and mujoco_log.WARNED not in diverged[i]:
+            diverged[i] += f"; then {warned}"
     _mark(diverged, _deflection_failures(state), _deflection_message("mujoco", time_s))
 
 
@@ -482,7 +491,7 @@ def _mujoco_loop(models, law: ControlLaw, d: np.ndarray, z: np.ndarray, w: np.nd
         ctrl[:, 0] = np.where(ik >= 0, commanded[rows, np.maximum(ik, 0)], 0.0)
         if not _advance(batch, qc0, sensordata, k, n, dt, diverged, x, accel, force):
             break
-    _check_batch(batch, x, diverged, n * dt)
+    _check_batch(batch, x, diverged, n * dt, final=True)
     return BatchTrajectories("mujoco", np.arange(n + 1) * dt, x, accel, force, commanded, z,
                              tuple(diverged),
                              _loop_record(dt, index, mass, online, profiles, mass_estimator,

@@ -41,6 +41,7 @@ from designer.parameters import (
     UNSPRUNG_VELOCITY,
     QuarterCar,
 )
+from mjcf import mujoco_log
 from mjcf.quarter_car import QuarterCarModel
 from validate.errors import DivergedError, ScenarioError
 from validate.sim.controllers import ControlLaw
@@ -212,10 +213,10 @@ def rollout_mujoco(qc: QuarterCarModel, control: np.ndarray | ControlLaw, road: 
 
 
 def _check_mujoco(data: mujoco.MjData, state: np.ndarray, *, controller: str, time_s: float) -> None:
-    warnings = sum(int(data.warning[i].number) for i in range(len(data.warning)))
-    if warnings:
+    warned = mujoco_log.describe(data.warning)
+    if warned:
         raise DivergedError(f"mujoco rollout of {controller!r} diverged by t = {time_s:.3f} s "
-                            f"({warnings} MuJoCo warning(s); MuJoCo resets the state on these)")
+                            f"({warned}; MuJoCo resets the state on these)")
     _check_diverged(state, model="mujoco", controller=controller, time_s=time_s)
 
 

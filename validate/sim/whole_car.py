@@ -43,6 +43,7 @@ from designer.parameters import (
     UNSPRUNG_VELOCITY,
 )
 from designer.whole_car import CornerSchedule, LoadedCar
+from mjcf import mujoco_log
 from mjcf.whole_car import WholeCarModel
 from validate.errors import DivergedError
 from validate.sim.controllers import ControlLaw, Controller
@@ -359,8 +360,8 @@ def rollout_mujoco(wcm: WholeCarModel, law: ControlLaw, road: SampledTwoTrack, *
 
 def _check_mujoco(data: mujoco.MjData, corner_state: np.ndarray, *, controller: str,
                   time_s: float) -> None:
-    warnings = sum(int(data.warning[i].number) for i in range(len(data.warning)))
-    if warnings:
+    warned = mujoco_log.describe(data.warning)
+    if warned:
         raise DivergedError(f"mujoco rollout of {controller!r} diverged by t = {time_s:.3f} s "
-                            f"({warnings} MuJoCo warning(s); MuJoCo resets the state on these)")
+                            f"({warned}; MuJoCo resets the state on these)")
     _check_diverged(corner_state, model="mujoco", controller=controller, time_s=time_s)
