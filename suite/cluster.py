@@ -126,6 +126,7 @@ def close_pool(pool: ProcessPoolExecutor, *, now: bool = False) -> None:
         pool.shutdown(wait=True, cancel_futures=True)
         return
     workers = list((getattr(pool, "_processes", None) or {}).values())
+    manager = getattr(pool, "_executor_manager_thread", None)  # shutdown forgets it
     pool.shutdown(wait=False, cancel_futures=True)
     for process in workers:
         with contextlib.suppress(OSError, ValueError):
@@ -134,6 +135,11 @@ def close_pool(pool: ProcessPoolExecutor, *, now: bool = False) -> None:
     for process in workers:
         with contextlib.suppress(OSError, ValueError, AssertionError):
             process.join(max(0.0, deadline - time.monotonic()))
+    if manager is not None:
+        # The pool's manager thread sees the workers gone and closes its wake-up pipe; until
+        # it has, the interpreter's exit hook may write to that pipe as it closes (a traceback
+        # at exit, Python 3.11).
+        manager.join(max(0.0, deadline - time.monotonic()))
 
 
 class TaskRunner:

@@ -243,6 +243,26 @@ def test_sigterm_ends_the_workers_of_a_validate_pool_at_once(tmp_path):
         kill_all(workers)
 
 
+def test_sigterm_during_the_bench_throughput_ends_its_spawned_workers(tmp_path):
+    proc = start(["designer", "bench", "--repeats", "3", "--processes", "2"], tmp_path)
+    workers = []
+    try:
+        deadline = time.monotonic() + TIMEOUT_S
+        while len(workers := children(proc.pid)) < 2:  # the pool of the throughput phase
+            assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+            time.sleep(0.05)
+        time.sleep(1.0)
+        workers = children(proc.pid)
+        os.kill(proc.pid, signal.SIGTERM)
+        _, stderr = proc.communicate(timeout=TIMEOUT_S)
+        assert proc.returncode == EXIT_INTERRUPTED, stderr
+        assert stderr.strip() == "designer bench: interrupted by SIGTERM"  # no traceback at exit
+        assert wait_gone(workers) == []
+    finally:
+        proc.kill()
+        kill_all(workers)
+
+
 def _earlier(out: Path, command: str, marker: str) -> dict[str, bytes]:
     """A folder as an earlier run of `command` left it (its manifest included)."""
     with files.staged_folder(out, command=command) as folder:
