@@ -41,6 +41,10 @@ __all__ = ["certify", "design", "exact_analysis", "load_vehicle", "preset_names"
            "save_controller", "lti_from_control", "python_controller"]
 
 SPECS = (Gains, LTIController, PythonController)
+# gamma_2 enters the LMIs squared: far outside this range the solve fails on overflow (1e160)
+# or on NaN (1e-300), while already from 1e3 on the GH2 bound no longer binds the paper's gains
+# (their gamma_1 is the same to 6 digits at 1e3 and 1e20) and below 1 nothing is feasible.
+GAMMA2_RANGE = (1e-6, 1e6)
 VEHICLE_LIKE = "a preset name, the path of a vehicle file or a designer.Vehicle"
 
 
@@ -116,6 +120,16 @@ def control_system(system: Any, *, n_inputs: int, keyword: str = "system") -> An
     return system
 
 
+def gamma2_of(value: Any, *, error: type[InputError] = ParameterError) -> float:
+    """gamma_2, a finite number in GAMMA2_RANGE, or `error` naming "gamma2"."""
+    gamma2 = checks.number("gamma2", value, positive=True, error=error)
+    lo, hi = GAMMA2_RANGE
+    if not lo <= gamma2 <= hi:
+        raise error(f"gamma2 must be in [{lo:g}, {hi:g}] (it enters the LMIs squared), got "
+                    f"{checks.show(value)}")
+    return gamma2
+
+
 def measurement(value: Any, *, keyword: str, error: type[InputError] = ParameterError
                 ) -> np.ndarray | None:
     """None, or a measurement matrix (p, 4) of finite numbers, not all zeros."""
@@ -137,7 +151,7 @@ def certify(gains: Gains | str | os.PathLike, *, vehicle: str | os.PathLike | Ve
     vehicle : str, os.PathLike, Vehicle or None
         A preset name, a vehicle file or a Vehicle (default None: the paper's).
     gamma2 : float
-        The GH2 bound gamma_2 of eq. (38) [-], finite and > 0.
+        The GH2 bound gamma_2 of eq. (38) [-], in [1e-6, 1e6].
     delay_bound_s : float or None
         The delay bound tau_bar [s], finite and > 0 (default None: the vehicle's).
     allow_foreign_gains : bool
@@ -157,7 +171,7 @@ def certify(gains: Gains | str | os.PathLike, *, vehicle: str | os.PathLike | Ve
     """
     from designer.lmi import certify as lmi_certify
 
-    gamma2 = checks.number("gamma2", gamma2, positive=True, error=ParameterError)
+    gamma2 = gamma2_of(gamma2)
     delay_bound_s = checks.optional_number("delay_bound_s", delay_bound_s, positive=True,
                                            error=ParameterError)
     allow = checks.boolean("allow_foreign_gains", allow_foreign_gains, error=ParameterError)
@@ -224,7 +238,7 @@ def design(*, vehicle: str | os.PathLike | Vehicle | None = None, feedback: str 
     method : str
         "fast" (CMA-ES) or the paper's "ga".
     gamma2 : float
-        The GH2 bound gamma_2 of eq. (38) [-], finite and > 0.
+        The GH2 bound gamma_2 of eq. (38) [-], in [1e-6, 1e6].
     seed : int
         The one seed of the whole search, an integer >= 0.
     settings : designer.search.FastSettings, designer.ga.GASettings or None
@@ -259,7 +273,7 @@ def design(*, vehicle: str | os.PathLike | Vehicle | None = None, feedback: str 
     if C is not None and C.shape[0] > N_STATES:
         raise ParameterError(f"C must have 1 to {N_STATES} rows, got {C.shape[0]}")
     method = checks.string("method", method, choices=METHODS, error=err)
-    gamma2 = checks.number("gamma2", gamma2, positive=True, error=err)
+    gamma2 = gamma2_of(gamma2)
     seed = checks.integer("seed", seed, minimum=0, error=err)
     expected = GASettings if method == "ga" else FastSettings
     checks.instance("settings", settings, expected, f"a {expected.__name__} (method {method!r})",

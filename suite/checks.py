@@ -136,7 +136,10 @@ def instance(name: str, value: Any, types: type | tuple[type, ...], what: str, *
 
 def sequence(name: str, value: Any, *, nonempty: bool = True, error: Error = InputError
              ) -> tuple[Any, ...]:
-    """A list or tuple (any Sequence but a string), non-empty if `nonempty`, as a tuple."""
+    """A list or tuple (any Sequence but a string, or a 1-D numpy array), non-empty if
+    `nonempty`, as a tuple."""
+    if isinstance(value, np.ndarray) and value.ndim == 1:
+        value = tuple(value)
     if isinstance(value, str | bytes) or not isinstance(value, Sequence):
         raise error(f"{name} must be a list or tuple, got {show(value)}")
     if nonempty and not value:

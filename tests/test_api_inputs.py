@@ -124,6 +124,8 @@ CASES = (
        ("validate.compare", "masses_kg", [], InputError),
        ("validate.compare", "masses_kg", [True], InputError),
        ("validate.compare", "masses_kg", [200.0], InputError),
+       ("validate.compare", "masses_kg", np.array([320.0, 200.0]), InputError),  # read whole
+       ("validate.compare", "gamma2", 1e300, InputError),
        ("validate.compare", "delays_s", [-1.0], InputError),
        ("validate.compare", "delays_s", 0.05, InputError),
        ("validate.compare", "delays_s", [0.00011], ScenarioError),
@@ -162,6 +164,8 @@ CASES = (
        ("designer.certify", "gamma2", "20", ParameterError),
        ("designer.certify", "gamma2", -1.0, ParameterError),
        ("designer.certify", "gamma2", True, ParameterError),
+       ("designer.certify", "gamma2", 1e300, ParameterError),  # was an OverflowError
+       ("designer.certify", "gamma2", 1e-300, ParameterError),  # was a LinAlgError
        ("designer.certify", "delay_bound_s", "0.05", ParameterError),
        ("designer.certify", "delay_bound_s", 0, ParameterError),
        ("designer.certify", "delay_bound_s", math.nan, ParameterError),
@@ -179,6 +183,7 @@ CASES = (
        ("designer.design", "C", np.ones((5, 4)), ParameterError),
        ("designer.design", "method", "slow", ParameterError),
        ("designer.design", "gamma2", -1, ParameterError),
+       ("designer.design", "gamma2", 1e160, ParameterError),
        ("designer.design", "seed", -1, ParameterError),
        ("designer.design", "seed", 1.5, ParameterError),
        ("designer.design", "settings", "x", ParameterError),

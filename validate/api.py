@@ -105,11 +105,11 @@ def _is_python_controller(obj: Any) -> bool:
 def _controller(obj: Any, keyword: str, v: Vehicle, *, name: str | None = None,
                 C_y: np.ndarray | None = None, allow_foreign: bool = False) -> Controller:
     """One controller (module docstring) given as `keyword`, checked against vehicle `v`."""
-    if isinstance(obj, Controller):
-        return obj if name is None else Controller(name, obj.spec, obj.note)
     if C_y is not None and not (_is_control_system(obj) or _is_python_controller(obj)):
         raise InputError(f"C_y applies to a python-control system or a Python controller, not "
                          f"to {checks.show(obj)}")
+    if isinstance(obj, Controller):
+        return obj if name is None else Controller(name, obj.spec, obj.note)
     if isinstance(obj, str) and obj == "passive":
         return Controller("passive", None)
     if isinstance(obj, str) and obj in ("state", "output"):
@@ -455,7 +455,7 @@ def compare(controllers: Sequence[ControllerLike] = compare_scenario.BUILTIN_CON
     seed : int
         The seed of the roads, an integer >= 0.
     gamma2 : float
-        The GH2 bound gamma_2 of the certificates [-], finite and > 0.
+        The GH2 bound gamma_2 of the certificates [-], in [1e-6, 1e6].
     effects : Effects or None
         MuJoCo-only effects (default None: the vehicle's).
     allow_mass_outside_range : bool
@@ -482,7 +482,7 @@ def compare(controllers: Sequence[ControllerLike] = compare_scenario.BUILTIN_CON
             checks.prefixed(f"delays_s[{i}]", lambda d=d, dt=dt: delay_steps(d, dt))
     n_roads = checks.integer("n_roads", n_roads, minimum=1)
     seed = checks.integer("seed", seed, minimum=0)
-    gamma2 = checks.number("gamma2", gamma2, positive=True)
+    gamma2 = designer_api.gamma2_of(gamma2, error=InputError)
     effects = checks.instance("effects", effects, Effects, "an mjcf.quarter_car.Effects")
     allow_mass = checks.boolean("allow_mass_outside_range", allow_mass_outside_range)
     allow_foreign = checks.boolean("allow_foreign_gains", allow_foreign_gains)
