@@ -43,7 +43,7 @@ def test_compare_writes_the_leaderboard_as_markdown_json_and_a_figure(compared):
     code, out = compared
     assert code == 1  # the stiff skyhook diverges at 50 ms: a finding, exit 1
     assert sorted(p.name for p in out.iterdir()) == ["compare.json", "compare.md", "compare.pdf",
-                                                     "compare.png"]
+                                                     "compare.png", "manifest.json"]
     assert (out / "compare.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     doc = json.loads((out / "compare.json").read_text())
     board = {row["controller"]: row for row in doc["leaderboard"]}
