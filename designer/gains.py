@@ -23,7 +23,7 @@ import numpy as np
 from designer.errors import GainsFileError
 from designer.model import vertex_weights
 from designer.parameters import N_STATES, MassRange
-from suite import files
+from suite import checks, files
 from suite.errors import InputError
 
 PAPER_GAINS_FILES = {"state": "paper_state_feedback.json", "output": "paper_output_feedback.json"}
@@ -41,9 +41,13 @@ class Gains:
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        C = np.asarray(self.C, dtype=float)
-        K = np.asarray(self.K, dtype=float)
-        masses = tuple(float(m) for m in self.vertex_sprung_mass_kg)
+        # numbers only (no strings, no booleans: np.asarray would take "1" and True)
+        C = checks.matrix("C", self.C, error=GainsFileError)
+        K = checks.matrix("K", self.K, error=GainsFileError)
+        masses = checks.numbers_of("vertex_sprung_mass_kg", self.vertex_sprung_mass_kg,
+                                   error=GainsFileError)
+        if not isinstance(self.name, str):
+            raise GainsFileError(f"name must be a string, got {checks.show(self.name)}")
         if C.ndim != 2 or C.shape[1] != N_STATES or not 1 <= C.shape[0] <= N_STATES:
             raise GainsFileError(f"C must be n x 4 with 1 <= n <= 4, got shape {C.shape}")
         if K.ndim != 2 or K.shape != (len(masses), C.shape[0]):

@@ -412,3 +412,15 @@ def test_the_vehicle_argument_takes_a_name_a_path_or_a_vehicle(tmp_path):
     assert designer.plant(bus).A.shape == (4, 4)
     with pytest.raises(InputError, match="whole car"):
         designer.load_vehicle("paper-half-car")
+
+
+@pytest.mark.parametrize("keyword, value", [
+    ("C", "x"), ("C", [["1", 0, 0, 0]]), ("K", [[True], [1.0]]), ("K", [[1.0], [math.nan]]),
+    ("vertex_sprung_mass_kg", "ab"), ("vertex_sprung_mass_kg", (384.0, "256")), ("name", 5)])
+def test_gains_built_in_python_take_numbers_only(keyword, value):
+    """designer.Gains refuses what np.asarray would have turned into numbers ("1", True)."""
+    good = dict(C=[[0.0, 0.0, 1.0, 0.0]], K=[[-2000.0], [-1500.0]],
+                vertex_sprung_mass_kg=(384.0, 256.0))
+    with pytest.raises(GainsFileError, match=rf"^{keyword}\W"):
+        designer.Gains(**{**good, keyword: value})
+    assert designer.Gains(**good).K.shape == (2, 1)
