@@ -45,6 +45,9 @@ def _stats(times_s: list[float], statuses: list[str], cpu_s: list[float]) -> dic
     counts: dict[str, int] = {}
     for s in statuses:
         counts[s] = counts.get(s, 0) + 1
+    if not len(ms):  # no gains of the category were found for this vehicle: nothing timed
+        return {"n": 0, **dict.fromkeys(("median_ms", "p10_ms", "p90_ms", "min_ms", "max_ms",
+                                         "cpu_median_ms")), "statuses": counts}
     return {"n": len(ms), "median_ms": float(np.median(ms)),
             "p10_ms": float(np.percentile(ms, 10)), "p90_ms": float(np.percentile(ms, 90)),
             "min_ms": float(ms.min()), "max_ms": float(ms.max()),
@@ -194,6 +197,9 @@ def format_bench(result: dict[str, Any]) -> str:
              f"  statuses"]
     for name, c in result["categories"].items():
         statuses = ", ".join(f"{k} {v}" for k, v in c["statuses"].items())
+        if not c["n"]:
+            lines.append(f"  {name:<26}{0:>4}  none found for this vehicle (not timed)")
+            continue
         lines.append(f"  {name:<26}{c['n']:>4}{c['median_ms']:>9.1f}{c['p10_ms']:>8.1f}"
                      f"{c['p90_ms']:>8.1f}{c['max_ms']:>8.1f}{c['cpu_median_ms']:>8.1f}"
                      f"  {statuses}")

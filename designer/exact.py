@@ -143,6 +143,11 @@ TOUCH_SIDE_RTOL = 1e-7
 SINGULAR_RTOL = 1e-12
 # gamma_1 may not be below an exact H-inf value by more than float rounding of the sweep.
 CERT_RTOL = 1e-9
+# Crossing delays one system may have up to its max_delay_s (each stability interval costs a
+# root computation, ~1-2 ms): the paper's loop has ~10 up to 0.5 s, ~150 up to 10 x the
+# largest delay bound a vehicle may have (designer.vehicle). Far more means loop frequencies
+# far above the vehicle's (gains made for another car): ParameterError, not hours of work.
+MAX_CROSSINGS = 2000
 
 
 def _check_system(A: np.ndarray, A_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -390,7 +395,15 @@ def crossing_delays(A: np.ndarray, A_d: np.ndarray, *,
     A, A_d = _check_system(A, A_d)
     bound = _check_max_delay(max_delay_s)
     out: list[Crossing] = []
-    for w, first in _crossings(A, A_d):
+    found = _crossings(A, A_d)
+    count = sum(max(0.0, (bound - first) * w / (2 * math.pi)) + 1 for w, first in found)
+    if count > MAX_CROSSINGS:
+        top = max(w for w, _ in found)
+        raise ParameterError(f"the delayed loop has about {count:.3g} crossing delays up to "
+                             f"{bound:.4g} s (frequencies up to {top:.4g} rad/s), over the cap of "
+                             f"{MAX_CROSSINGS} the exact analysis computes: its frequencies are "
+                             f"far above the vehicle's (gains made for another car?)")
+    for w, first in found:
         period = 2 * math.pi / w
         theta = first * w  # the phase -arg z in [0, 2 pi)
         if theta < ZERO_PHASE_ATOL or theta > 2 * math.pi - ZERO_PHASE_ATOL:

@@ -556,6 +556,10 @@ def check_work(settings: GASettings | FastSettings) -> None:
     iterations = settings.generations if isinstance(settings, GASettings) else settings.iterations
     total = population * (iterations + 1) * settings.runs
     if total > MAX_EVALUATIONS:
-        raise SettingsError(f"population {population} x (iterations {iterations} + 1) x runs "
-                            f"{settings.runs} = {total:.3g} evaluations is over the cap of "
-                            f"{MAX_EVALUATIONS:.3g} (four times the paper's 50 runs of 80 x 300)")
+        def show(n: int, fmt: str = "") -> str:  # a count of hundreds of digits by its size
+            return format(n, fmt) if n < 1e15 else f"~1e{math.floor(n.bit_length() * math.log10(2))}"
+
+        raise SettingsError(f"population {show(population)} x (iterations {show(iterations)} + "
+                            f"1) x runs {show(settings.runs)} = {show(total, '.3g')} evaluations "
+                            f"is over the cap of {MAX_EVALUATIONS:.3g} (four times the paper's 50 "
+                            f"runs of 80 x 300)")

@@ -68,7 +68,10 @@ is I_y cos^2(phi) + I_z sin^2(phi), so the default I_z = I_y keeps that chain ex
 
 Every key is checked as designer/vehicle.py checks a quarter-car file: an unknown key (with
 the closest known one), a missing key, a string or boolean where a number belongs, a
-non-finite or non-positive value is an InputError naming the file, the table and the key.
+non-finite or non-positive value, a number outside its scale (designer.vehicle.KEY_BOUNDS)
+is an InputError naming the file, the table and the key; and each corner's quarter car
+(its axle's wheel station over its design range and at its static mass in every load case)
+passes the quarter car's time-scale and delay-bound checks (designer.vehicle.check_scale).
 """
 
 from __future__ import annotations
@@ -89,6 +92,9 @@ from designer.vehicle import (
     Actuator,
     ScenarioDefaults,
     Vehicle,
+    check_bounds,
+    check_delay_bound,
+    check_dynamics,
     preset_names,
     read_extras,
     read_header,
@@ -592,8 +598,9 @@ def _numbers(table: dict, keys: set[str], where: str) -> dict[str, float]:
     out = {}
     for k in sorted(keys & set(table)):
         zero_ok = k in _ZERO_OK
-        out[k] = files.number(table[k], f"{where} {k}", positive=k not in _SIGNED and not zero_ok,
-                              nonnegative=zero_ok)
+        out[k] = check_bounds(f"{where} {k}", k, files.number(
+            table[k], f"{where} {k}", positive=k not in _SIGNED and not zero_ok,
+            nonnegative=zero_ok))
     return out
 
 
@@ -676,6 +683,8 @@ def whole_car_from_toml(text: str, *, source: str) -> WholeCar:
     ranges = []
     for key in ("front_sprung_mass_range_kg", "rear_sprung_mass_range_kg"):
         lo, hi = files.number_list(design[key], f"{where} {key}", length=2, positive=True)
+        for i, m in enumerate((lo, hi)):
+            check_bounds(f"{where} {key}[{i}]", key, m)
         try:
             ranges.append(MassRange(lo, hi))
         except ParameterError as exc:
@@ -685,12 +694,32 @@ def whole_car_from_toml(text: str, *, source: str) -> WholeCar:
     load_cases = _load_cases(data, source, full=full)
     extras = read_extras(data, source)
     try:
-        return WholeCar(name=name, source=files.string(data["source"], f"{source}: source"),
-                        kind=kind, front=front, rear=rear,
-                        design=Design(ranges[0], ranges[1], delay), load_cases=load_cases,
-                        **numbers, **extras)
+        car = WholeCar(name=name, source=files.string(data["source"], f"{source}: source"),
+                       kind=kind, front=front, rear=rear,
+                       design=Design(ranges[0], ranges[1], delay), load_cases=load_cases,
+                       **numbers, **extras)
     except ParameterError as exc:
         raise InputError(f"{source}: {exc}") from None
+    check_corner_scale(car, where=source)
+    return car
+
+
+def check_corner_scale(car: WholeCar, *, where: str) -> None:
+    """Each axle's quarter car at the ends of its design range and at every corner's static
+    mass in every load case passes designer.vehicle's time-scale checks, and the delay bound
+    its cap for every one of them; InputError naming `where` and the axle otherwise."""
+    for axle in AXLES:
+        r = car.design.mass_range(axle)
+        masses = [r.min_kg, r.max_kg]
+        for lc in (EMPTY_LOAD_CASE, *car.load_cases):
+            loaded = car.loaded(lc)
+            masses += [float(m) for c, m in zip(car.corners, loaded.corner_sprung_mass_kg,
+                                                 strict=True) if c.startswith(axle)]
+        qc = car.axle(axle).quarter_car(r.min_kg)
+        at = f"{where} [whole_car.{axle}]"
+        check_dynamics(qc, masses, where=at, names={"sprung_mass_kg": "corner sprung mass"})
+        check_delay_bound(f"{where} [design] delay_bound_s", car.design.delay_bound_s, qc,
+                          MassRange(min(masses), max(masses)))
 
 
 

@@ -37,6 +37,7 @@ import os
 import re
 import shutil
 import stat
+import sys
 import tempfile
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
@@ -693,14 +694,33 @@ def read_json(path: str | os.PathLike, *, what: str, max_bytes: int = MAX_INPUT_
 
 
 def _show(value: Any) -> str:
-    text = repr(value)
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > _FLOAT_MAX:
+        return _big_int(value)
+    try:
+        text = repr(value)
+    except ValueError:  # holds an integer of more digits than Python converts to text
+        text = f"a {type(value).__name__}"
     return text if len(text) <= 60 else text[:57] + "..."
 
 
+# The largest float; an integer literal beyond it (valid JSON and TOML) has no float value.
+_FLOAT_MAX = sys.float_info.max
+
+
+def _big_int(value: int) -> str:
+    """An integer too large for a float, shown by its size (its digits may be thousands)."""
+    digits = math.floor(value.bit_length() * math.log10(2)) + 1
+    return f"an integer of about {digits} digits"
+
+
 def number(value: Any, where: str, *, positive: bool = False, nonnegative: bool = False) -> float:
-    """A finite real number (not a string, not a boolean), or InputError naming `where`."""
+    """A finite real number (not a string, not a boolean, not an integer literal beyond the
+    largest float), or InputError naming `where`."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise InputError(f"{where} must be a number, got {_show(value)}")
+    if isinstance(value, int) and abs(value) > _FLOAT_MAX:
+        raise InputError(f"{where} must be a finite number, got {_big_int(value)} (beyond "
+                         f"the largest float, {_FLOAT_MAX:.3g})")
     x = float(value)
     if not math.isfinite(x):
         raise InputError(f"{where} must be finite, got {x!r}")

@@ -10,6 +10,32 @@ from designer.vehicle import preset_names
 from suite import cli, files
 from suite.errors import EXIT_OK, EXIT_VERDICT, InputError
 
+# gamma_2 of (39)-(40), the GH2 level: below 1e-3 no gains are feasible (the published ones
+# need ~10-15), above 1e6 the condition is long inactive (gamma_1 is the same at 15 and
+# 1000); beyond these 1/gamma_2^2 under- or overflows the scaled LMIs (1e-300 and 1e300 did).
+GAMMA2_BOUNDS = (1e-3, 1e6)
+
+
+def gamma2_from(option: str, value: float) -> float:
+    """A --gamma2 value within GAMMA2_BOUNDS, or InputError naming the option."""
+    cli.positive(option, value)
+    lo, hi = GAMMA2_BOUNDS
+    if not lo <= value <= hi:
+        raise InputError(f"{option} must be in [{lo:g}, {hi:g}], got {value!r}")
+    return value
+
+
+def delay_bound_from(option: str, delay_bound_ms: float | None, vehicle) -> float:
+    """The delay bound [s] of a --delay-bound-ms option (None: the vehicle's), within the
+    vehicle's cap (designer.vehicle.check_delay_bound), or InputError naming the option."""
+    from designer.vehicle import check_delay_bound
+
+    if delay_bound_ms is None:
+        return vehicle.delay_bound_s
+    cli.positive(option, delay_bound_ms, reason=" (eq. (31) divides by tau_bar)")
+    return check_delay_bound(option, 1e-3 * delay_bound_ms, vehicle.car, vehicle.mass_range,
+                             shown=f"{delay_bound_ms:g} ms")
+
 
 def add_vehicle_arguments(p: argparse.ArgumentParser, *, foreign: bool = True) -> None:
     """--vehicle (and --allow-foreign-gains) of the designer commands."""
@@ -32,11 +58,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         help="published gains of Section 4.1 (state) or 4.2 (output); "
                              "the default is --paper state")
     p.add_argument("--gamma2", type=cli.number, default=DEFAULT_GAMMA2, metavar="G",
-                   help=f"GH2 level of (39)-(40) (default {DEFAULT_GAMMA2:g}: both published "
+                   help=f"GH2 level of (39)-(40) in [{GAMMA2_BOUNDS[0]:g}, "
+                        f"{GAMMA2_BOUNDS[1]:g}] (default {DEFAULT_GAMMA2:g}: both published "
                         f"gain sets certify and the GH2 condition is inactive)")
     p.add_argument("--delay-bound-ms", type=cli.number, default=None, metavar="MS",
                    help=f"delay bound tau_bar [ms] (default: the vehicle's; paper "
-                        f"{DELAY_BOUND_S * 1e3:g}, Section 4)")
+                        f"{DELAY_BOUND_S * 1e3:g}, Section 4), from 0.1 ms to the vehicle's "
+                        f"cap (28 rad of its fastest passive mode, at most 1 s; paper 381)")
     p.add_argument("--json", metavar="FILE", help="write the certificate and the exact grid")
 
 
@@ -46,12 +74,8 @@ def run(args: argparse.Namespace) -> int:
     from designer.vehicle import load_vehicle
 
     vehicle = load_vehicle(args.vehicle)
-    gamma2 = cli.positive("--gamma2", args.gamma2)
-    if args.delay_bound_ms is None:
-        delay_bound_s = vehicle.delay_bound_s
-    else:
-        delay_bound_s = 1e-3 * cli.positive("--delay-bound-ms", args.delay_bound_ms,
-                                            reason=" (eq. (31) divides by tau_bar)")
+    gamma2 = gamma2_from("--gamma2", args.gamma2)
+    delay_bound_s = delay_bound_from("--delay-bound-ms", args.delay_bound_ms, vehicle)
     inputs = {option: [path] for option, path in (("--gains", args.gains), ("--vehicle", args.vehicle))
               if path and os.path.exists(path)}
     if args.json is not None:

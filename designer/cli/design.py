@@ -81,14 +81,15 @@ def case_and_settings_from_args(args: argparse.Namespace):
             raise ParameterError(f"{where}: {exc}") from None
     else:
         C = FEEDBACK_C[args.feedback]
-    from designer.vehicle import load_vehicle
+    from designer.cli.certify import gamma2_from
+    from designer.vehicle import check_bounds, check_delay_bound, check_dynamics, load_vehicle
 
     vehicle = load_vehicle(args.vehicle)
     delay_ms = vehicle.delay_bound_s * 1e3 if args.delay_bound_ms is None else args.delay_bound_ms
     lo = vehicle.mass_range.min_kg if args.mass_min_kg is None else args.mass_min_kg
     hi = vehicle.mass_range.max_kg if args.mass_max_kg is None else args.mass_max_kg
     cli.positive("--delay-bound-ms", delay_ms)
-    cli.positive("--gamma2", args.gamma2)
+    gamma2_from("--gamma2", args.gamma2)
     cli.positive("--mass-min-kg", lo)
     cli.positive("--mass-max-kg", hi)
     cli.count("--seed", args.seed, minimum=0)
@@ -97,6 +98,13 @@ def case_and_settings_from_args(args: argparse.Namespace):
     if not lo <= vehicle.car.sprung_mass_kg <= hi:
         raise ParameterError(f"the range {lo:g}-{hi:g} kg must hold the vehicle's nominal "
                              f"{vehicle.car.sprung_mass_kg:g} kg")
+    # The range and delay bound the options set, at the vehicle file's scale (designer.vehicle).
+    for option, m in (("--mass-min-kg", lo), ("--mass-max-kg", hi)):
+        check_bounds(option, "sprung_mass_range_kg", m)
+    check_dynamics(vehicle.car, (lo, hi), where=f"vehicle {vehicle.name!r} over {lo:g}-{hi:g} kg",
+                   names={"sprung_mass_kg": "sprung mass"})
+    check_delay_bound("--delay-bound-ms", delay_ms * 1e-3, vehicle.car, MassRange(lo, hi),
+                      shown=f"{delay_ms:g} ms")
     case = DesignCase(C=C, car=vehicle.car, mass_range=MassRange(lo, hi),
                       delay_bound_s=delay_ms * 1e-3, gamma2=args.gamma2,
                       vehicle_name=vehicle.name)

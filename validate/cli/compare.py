@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 import validate.cli.options as options
+from designer.cli.certify import gamma2_from
 from designer.parameters import DEFAULT_GAMMA2
 from suite import cli, files
 from suite.errors import EXIT_OK, EXIT_VERDICT, InputError
@@ -63,6 +64,18 @@ def _numbers(option: str, text: str | None) -> tuple[float, ...] | None:
     return tuple(values)
 
 
+def check_delays_within_bound(what: str, delays_s, vehicle) -> None:
+    """InputError unless one delay is within the vehicle's delay bound: the leaderboard's
+    verdict is taken up to the bound (delays beyond it are shown only), so delays all beyond
+    it leave nothing to rank (validate.scenarios.compare)."""
+    bound = vehicle.delay_bound_s
+    if not any(d <= bound * (1 + 1e-9) for d in delays_s):
+        raise InputError(f"{what}: no delay is within the delay bound {bound * 1e3:g} ms of "
+                         f"vehicle {vehicle.name!r}; the leaderboard ranks up to the bound "
+                         f"(delays beyond it are shown beside): give one of at most "
+                         f"{bound * 1e3:g} ms")
+
+
 def _selection(args: argparse.Namespace) -> tuple[list[str], list[str]]:
     """(built-in names, controller files) of --controllers and --gains."""
     from validate.scenarios.compare import BUILTIN_CONTROLLERS
@@ -101,12 +114,19 @@ def config_from_args(args: argparse.Namespace, *, progress=None):
     delays_ms = _numbers("--delays-ms", args.delays_ms)
     delays = None
     if delays_ms is not None:
+        from validate.sim.budget import MAX_DELAY_S
+
+        for d in delays_ms:
+            if d * 1e-3 > MAX_DELAY_S:
+                raise InputError(f"--delays-ms {d:g} is over the cap of {MAX_DELAY_S * 1e3:g} ms "
+                                 f"(the largest delay the suite simulates)")
         delays = tuple(options.delay_from_args(d, max(BUMP_TIMESTEP_S, RANDOM_TIMESTEP_S))
                        for d in delays_ms)
+        check_delays_within_bound(f"--delays-ms {args.delays_ms!r}", delays, vehicle)
     n_roads = DEFAULT_N_ROADS if args.tests is None else cli.count("--tests", args.tests,
                                                                     maximum=MAX_TESTS)
     cli.count("--seed", args.seed, minimum=0)
-    gamma2 = cli.positive("--gamma2", args.gamma2)
+    gamma2 = gamma2_from("--gamma2", args.gamma2)
     effects, _ = options.effects_from_args(args, vehicle.car)
     options.check_cluster_arguments(args)
     if not names and not loaded:

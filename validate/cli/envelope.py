@@ -7,6 +7,7 @@ import argparse
 from pathlib import Path
 
 import validate.cli.options as options
+from designer.cli.certify import gamma2_from
 from designer.parameters import DEFAULT_GAMMA2
 from suite import cli, files
 from suite.errors import EXIT_OK, InputError
@@ -37,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
     print the summary."""
     from validate.scenarios import envelope as env
 
-    gamma2 = cli.positive("--gamma2", args.gamma2)
+    gamma2 = gamma2_from("--gamma2", args.gamma2)
     vehicle = options.vehicle_from_args(args)
     if args.actuator_force_limit_n is not None:
         limit = cli.positive("--actuator-force-limit-n", args.actuator_force_limit_n)

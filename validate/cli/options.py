@@ -304,11 +304,15 @@ def timestep_from_args(args: argparse.Namespace, option: str = "--timestep-s") -
 def delay_from_args(delay_ms: float | None, timestep_s: float) -> float:
     """--delay-ms as seconds (None, not given: 0), checked: finite, >= 0, a whole number of
     time steps."""
+    from validate.sim.budget import MAX_DELAY_S
     from validate.sim.rollout import delay_steps
 
     if delay_ms is None:
         return 0.0
     cli.nonnegative("--delay-ms", delay_ms)
+    if delay_ms * 1e-3 > MAX_DELAY_S:
+        raise InputError(f"--delay-ms {delay_ms:g} is over the cap of {MAX_DELAY_S * 1e3:g} ms "
+                         f"(the largest delay the suite simulates)")
     try:
         delay_steps(delay_ms * 1e-3, timestep_s)
     except InputError:

@@ -78,6 +78,11 @@ class CompareConfig:
         if self.delays_s is None:
             object.__setattr__(self, "delays_s",
                                tuple(round(f * v.delay_bound_s, 9) for f in DELAY_FRACTIONS))
+        bound = v.delay_bound_s
+        if not any(d <= bound * (1 + 1e-9) for d in self.delays_s):
+            raise InputError(f"delays_s {list(self.delays_s)}: none is within the delay bound "
+                             f"{bound:g} s of vehicle {v.name!r}, up to which the leaderboard "
+                             f"ranks (delays beyond it are shown beside)")
         if not self.controllers:
             raise InputError("compare needs at least one controller besides passive")
         names = [c.name for c in self.active]

@@ -9,6 +9,8 @@ about 5.5e7 steps (3450 random-road runs of 6000-10000 steps on each model), a p
 
 from __future__ import annotations
 
+import math
+
 from validate.errors import ScenarioError
 
 # One rollout: 100 s at the bump's 1e-4 s step. A trajectory holds ~72 bytes per step (state,
@@ -22,6 +24,18 @@ MAX_ROAD_SAMPLES = 40_000_000
 # fewer cannot resolve its peak (a bump sampled by 3 points can fall between them, giving
 # zero peaks) or its mean square.
 MIN_STEPS_PER_EVENT = 20
+# An actuator delay simulated [s]: the largest delay bound a vehicle may have
+# (designer.vehicle.KEY_BOUNDS), 20 times the paper's 50 ms. The delay line holds tau / dt
+# samples per simulation (10,000 at the bump's step); `--delay-ms 1e300` had no bound.
+MAX_DELAY_S = 1.0
+
+
+def check_delay(what: str, delay_s: float) -> float:
+    """ScenarioError if the delay [s] is not finite, negative or above MAX_DELAY_S."""
+    if not (math.isfinite(delay_s) and 0 <= delay_s <= MAX_DELAY_S):
+        raise ScenarioError(f"{what} must be in [0, {MAX_DELAY_S:g}] s, got {delay_s!r} s "
+                            f"(the largest delay the suite simulates)")
+    return delay_s
 
 
 def check_steps(what: str, duration_s: float, timestep_s: float) -> int:

@@ -55,6 +55,7 @@ from numbers import Integral, Real
 import numpy as np
 
 from validate.errors import ScenarioError
+from validate.sim import budget
 
 KINDS = ("constant", "sinusoidal", "sawtooth", "random", "packet_loss")
 # A delay bound is a whole number of steps when tau/dt is an integer up to float rounding
@@ -125,6 +126,7 @@ class DelayProfile:
                                 f"Generator, got {self.seed!r}")
         for name in ("delay_s", "min_delay_s", "max_delay_s"):
             object.__setattr__(self, name, _finite_nonneg(name, getattr(self, name)))
+            budget.check_delay(f"delay profile: {name}", getattr(self, name))
         object.__setattr__(self, "hold_probability",
                            _probability("hold_probability", self.hold_probability))
         object.__setattr__(self, "loss_probability",

@@ -44,6 +44,7 @@ from designer.parameters import (
 from mjcf import mujoco_log
 from mjcf.quarter_car import QuarterCarModel
 from validate.errors import DivergedError, ScenarioError
+from validate.sim import budget
 from validate.sim.controllers import ControlLaw
 from validate.sim.delay import DelayProfile
 from validate.sim.estimation import MassEstimator
@@ -74,6 +75,7 @@ def delay_steps(delay_s: float, timestep_s: float) -> int:
     """tau / dt as an int; raises ScenarioError when tau is not a whole number of steps."""
     if not (math.isfinite(delay_s) and delay_s >= 0):
         raise ScenarioError(f"delay must be finite and >= 0, got {delay_s!r} s")
+    budget.check_delay("delay", delay_s)
     steps = round(delay_s / timestep_s)
     if abs(steps * timestep_s - delay_s) > WHOLE_STEP_TOLERANCE * max(delay_s, timestep_s):
         raise ScenarioError(f"delay {delay_s!r} s is not a whole number of time steps of "
