@@ -192,14 +192,16 @@ class SerialExecutor:
 class LocalPoolExecutor:
     """A local process pool (suite.cluster.process_pool: its workers ignore the interrupts and
     end with this process); each worker builds the problem in its initializer. After an
-    interrupted `map_chunks` the pool still serves `certificate` (the best gains so far);
-    `close` waits for the running chunks."""
+    interrupted `map_chunks` the pool still serves `certificate` (the best gains so far), and
+    `close` then ends the workers at once (the dropped chunks' results are not wanted);
+    otherwise it waits for them to finish."""
 
     def __init__(self, factory: ProblemFactory, *, n_workers: int | None = None):
         self.n_workers = int(n_workers or os.cpu_count() or 1)
         self.description = f"process pool, {self.n_workers} workers"
         self._pool = cluster.process_pool(self.n_workers, initializer=_init_pool_worker,
                                           initargs=(factory,))
+        self._abandoned = False  # a map_chunks was interrupted
 
     def map_chunks(self, chunks: Sequence[np.ndarray]) -> list[np.ndarray]:
         futures = [self._pool.submit(_evaluate_chunk_in_pool, c) for c in chunks]
@@ -208,13 +210,14 @@ class LocalPoolExecutor:
         except BaseException:  # an interrupt: drop the queued work so the pool is free soon
             for f in futures:
                 f.cancel()
+            self._abandoned = True
             raise
 
     def certificate(self, K: np.ndarray) -> dict[str, Any]:
         return self._pool.submit(_certificate_in_pool, K).result()
 
     def close(self) -> None:
-        cluster.close_pool(self._pool)
+        cluster.close_pool(self._pool, now=self._abandoned)
 
 
 def check_scheduler_address(address: str) -> str:

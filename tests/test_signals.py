@@ -221,6 +221,32 @@ def test_an_interrupted_design_writes_the_best_gains_once_and_its_workers_end(si
         kill_all(workers)
 
 
+def test_sigterm_before_any_gains_were_evaluated_writes_nothing_and_ends_at_once(tmp_path):
+    out = tmp_path / "g.json"
+    proc = start(["designer", "design", "--method", "ga", "--population", "8", "--generations",
+                  "100000", "--workers", "2", "--out", str(out)], tmp_path)
+    workers = []
+    try:
+        deadline = time.monotonic() + TIMEOUT_S
+        while len(workers := children(proc.pid)) < 2:  # still building their problems
+            assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+            time.sleep(0.01)
+        os.kill(proc.pid, signal.SIGTERM)
+        start_s = time.monotonic()
+        stdout, stderr = proc.communicate(timeout=TIMEOUT_S)
+        assert proc.returncode == EXIT_INTERRUPTED, stderr
+        assert time.monotonic() - start_s < 5  # the workers' first chunks are not waited for
+        assert wait_gone(workers) == []
+        if "[   1/" not in stderr:  # the signal came before the first generation (as a rule)
+            assert "interrupted before any gains were evaluated; nothing written" in stderr
+            assert list(tmp_path.iterdir()) == []
+        else:
+            assert json.loads(out.read_text())["interrupted"] is True
+    finally:
+        proc.kill()
+        kill_all(workers)
+
+
 def test_sigterm_ends_the_workers_of_a_validate_pool_at_once(tmp_path):
     proc = start(["validate", "envelope", "--reduced", "--workers", "2", "--out",
                   str(tmp_path / "env")], tmp_path)
