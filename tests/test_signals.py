@@ -247,12 +247,17 @@ def test_sigterm_before_any_gains_were_evaluated_writes_nothing_and_ends_at_once
         kill_all(workers)
 
 
-def test_sigterm_ends_the_workers_of_a_validate_pool_at_once(tmp_path):
-    proc = start(["validate", "envelope", "--reduced", "--workers", "2", "--out",
-                  str(tmp_path / "env")], tmp_path)
+SWEEPS = {"envelope": ["--reduced"], "report": ["--reduced"],
+          "compare": ["--controllers", "paper-state,skyhook", "--masses", "256,384", "--tests", "2"]}
+
+
+@pytest.mark.parametrize("command", list(SWEEPS))
+def test_sigterm_ends_the_workers_of_a_validate_pool_at_once(command, tmp_path):
+    proc = start(["validate", command, *SWEEPS[command], "--workers", "2", "--out",
+                  str(tmp_path / "out")], tmp_path)
     workers = []
     try:
-        read_until(proc, "1 of 3 done (process pool, 2 workers)")  # tasks still running
+        read_until(proc, " done (process pool, 2 workers)")  # the first task; others run
         workers = children(proc.pid)
         assert len(workers) == 2, workers
         os.kill(proc.pid, signal.SIGTERM)
@@ -260,7 +265,7 @@ def test_sigterm_ends_the_workers_of_a_validate_pool_at_once(tmp_path):
         _, stderr = proc.communicate(timeout=TIMEOUT_S)
         assert time.monotonic() - start_s < 15  # the running bumps are not waited for
         assert proc.returncode == EXIT_INTERRUPTED, stderr
-        assert stderr.strip().splitlines()[-1] == "validate envelope: interrupted by SIGTERM"
+        assert stderr.strip().splitlines()[-1] == f"validate {command}: interrupted by SIGTERM"
         assert "Traceback" not in stderr, stderr
         assert wait_gone(workers) == []
         assert list(tmp_path.iterdir()) == []  # no folder, no staging folder, no lock
