@@ -41,10 +41,6 @@ __all__ = ["certify", "design", "exact_analysis", "load_vehicle", "preset_names"
            "save_controller", "lti_from_control", "python_controller"]
 
 SPECS = (Gains, LTIController, PythonController)
-# gamma_2 enters the LMIs squared: far outside this range the solve fails on overflow (1e160)
-# or on NaN (1e-300), while already from 1e3 on the GH2 bound no longer binds the paper's gains
-# (their gamma_1 is the same to 6 digits at 1e3 and 1e20) and below 1 nothing is feasible.
-GAMMA2_RANGE = (1e-6, 1e6)
 VEHICLE_LIKE = "a preset name, the path of a vehicle file or a designer.Vehicle"
 
 
@@ -121,13 +117,27 @@ def control_system(system: Any, *, n_inputs: int, keyword: str = "system") -> An
 
 
 def gamma2_of(value: Any, *, error: type[InputError] = ParameterError) -> float:
-    """gamma_2, a finite number in GAMMA2_RANGE, or `error` naming "gamma2"."""
+    """gamma_2, a finite number within the bounds of `designer certify --gamma2`
+    (designer.cli.certify.GAMMA2_BOUNDS), or `error` naming "gamma2"."""
+    from designer.cli.certify import GAMMA2_BOUNDS
+
     gamma2 = checks.number("gamma2", value, positive=True, error=error)
-    lo, hi = GAMMA2_RANGE
+    lo, hi = GAMMA2_BOUNDS
     if not lo <= gamma2 <= hi:
-        raise error(f"gamma2 must be in [{lo:g}, {hi:g}] (it enters the LMIs squared), got "
-                    f"{checks.show(value)}")
+        raise error(f"gamma2 must be in [{lo:g}, {hi:g}], got {checks.show(value)}")
     return gamma2
+
+
+def delay_bound_of(value: Any, v: Vehicle) -> float:
+    """A delay bound [s] given for vehicle `v` (None: its own), within the vehicle's cap
+    (designer.vehicle.check_delay_bound), or ParameterError naming "delay_bound_s"."""
+    if value is None:
+        return v.delay_bound_s
+    delay_bound_s = checks.number("delay_bound_s", value, positive=True, error=ParameterError)
+    try:
+        return _vehicle.check_delay_bound("delay_bound_s", delay_bound_s, v.car, v.mass_range)
+    except InputError as exc:
+        raise ParameterError(str(exc)) from None
 
 
 def measurement(value: Any, *, keyword: str, error: type[InputError] = ParameterError
@@ -151,9 +161,10 @@ def certify(gains: Gains | str | os.PathLike, *, vehicle: str | os.PathLike | Ve
     vehicle : str, os.PathLike, Vehicle or None
         A preset name, a vehicle file or a Vehicle (default None: the paper's).
     gamma2 : float
-        The GH2 bound gamma_2 of eq. (38) [-], in [1e-6, 1e6].
+        The GH2 bound gamma_2 of eq. (38) [-], in [1e-3, 1e6].
     delay_bound_s : float or None
-        The delay bound tau_bar [s], finite and > 0 (default None: the vehicle's).
+        The delay bound tau_bar [s], from 1e-4 s to the vehicle's cap (28 rad of its fastest
+        passive mode, at most 1 s; designer.vehicle) (default None: the vehicle's).
     allow_foreign_gains : bool
         Certify gains designed for another vehicle (default False: refused).
 
@@ -172,10 +183,10 @@ def certify(gains: Gains | str | os.PathLike, *, vehicle: str | os.PathLike | Ve
     from designer.lmi import certify as lmi_certify
 
     gamma2 = gamma2_of(gamma2)
-    delay_bound_s = checks.optional_number("delay_bound_s", delay_bound_s, positive=True,
-                                           error=ParameterError)
+    checks.optional_number("delay_bound_s", delay_bound_s, positive=True, error=ParameterError)
     allow = checks.boolean("allow_foreign_gains", allow_foreign_gains, error=ParameterError)
     v = vehicle_of(vehicle)
+    delay_bound_s = delay_bound_of(delay_bound_s, v)
     spec = spec_of(gains, keyword="gains",
                    what="a designer.Gains or the path of a gains file")
     if not isinstance(spec, Gains):
@@ -184,8 +195,7 @@ def certify(gains: Gains | str | os.PathLike, *, vehicle: str | os.PathLike | Ve
                              f"(exact_analysis applies to continuous linear controllers)")
     controller_note(spec, v, allow_foreign=allow, source=f"gains {spec.name!r}",
                     allow_flag="allow_foreign_gains=True")
-    return lmi_certify(spec, gamma2=gamma2, car=v.car,
-                       delay_bound_s=v.delay_bound_s if delay_bound_s is None else delay_bound_s)
+    return lmi_certify(spec, gamma2=gamma2, car=v.car, delay_bound_s=delay_bound_s)
 
 
 def exact_analysis(controller: Any, *, vehicle: str | os.PathLike | Vehicle | None = None,
@@ -200,7 +210,8 @@ def exact_analysis(controller: Any, *, vehicle: str | os.PathLike | Vehicle | No
     vehicle : str, os.PathLike, Vehicle or None
         A preset name, a vehicle file or a Vehicle (default None: the paper's).
     delay_bound_s : float or None
-        The largest delay analysed [s], finite and > 0 (default None: the vehicle's bound).
+        The largest delay analysed [s], from 1e-4 s to the vehicle's cap (as for `certify`)
+        (default None: the vehicle's bound).
 
     Returns
     -------
@@ -212,12 +223,11 @@ def exact_analysis(controller: Any, *, vehicle: str | os.PathLike | Vehicle | No
     InputError
         Before any analysis: GainsFileError for `controller`, ParameterError for the others.
     """
-    delay_bound_s = checks.optional_number("delay_bound_s", delay_bound_s, positive=True,
-                                           error=ParameterError)
+    checks.optional_number("delay_bound_s", delay_bound_s, positive=True, error=ParameterError)
     v = vehicle_of(vehicle)
+    delay_bound_s = delay_bound_of(delay_bound_s, v)
     spec = spec_of(controller, keyword="controller")
-    return exact_grid_of(spec, v.car, v.mass_range,
-                         v.delay_bound_s if delay_bound_s is None else delay_bound_s)
+    return exact_grid_of(spec, v.car, v.mass_range, delay_bound_s)
 
 
 def design(*, vehicle: str | os.PathLike | Vehicle | None = None, feedback: str = "state",
@@ -238,7 +248,7 @@ def design(*, vehicle: str | os.PathLike | Vehicle | None = None, feedback: str 
     method : str
         "fast" (CMA-ES) or the paper's "ga".
     gamma2 : float
-        The GH2 bound gamma_2 of eq. (38) [-], in [1e-6, 1e6].
+        The GH2 bound gamma_2 of eq. (38) [-], in [1e-3, 1e6].
     seed : int
         The one seed of the whole search, an integer >= 0.
     settings : designer.search.FastSettings, designer.ga.GASettings or None

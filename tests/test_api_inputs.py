@@ -84,7 +84,7 @@ SHARED_LOOP = [
     ("mass_kg", math.nan, InputError), ("mass_kg", -1.0, InputError),
     ("mass_kg", 10**400, InputError), ("mass_kg", 500.0, InputError),
     ("delay_s", "0.01", InputError), ("delay_s", -0.01, InputError),
-    ("delay_s", math.inf, InputError),
+    ("delay_s", math.inf, InputError), ("delay_s", 1e6, ScenarioError),  # 1e6 ran
     ("vehicle", 5, InputError), ("vehicle", "no-such-preset", InputError),
     ("vehicle", "", InputError),
     ("timestep_s", 0, InputError), ("timestep_s", "1e-4", InputError),
@@ -129,6 +129,8 @@ CASES = (
        ("validate.compare", "delays_s", [-1.0], InputError),
        ("validate.compare", "delays_s", 0.05, InputError),
        ("validate.compare", "delays_s", [0.00011], ScenarioError),
+       ("validate.compare", "delays_s", [0.06], InputError),  # all beyond the 50 ms bound
+       ("validate.compare", "delays_s", [0.0, 2.0], ScenarioError),  # over the 1 s cap
        ("validate.compare", "n_roads", 0, InputError),
        ("validate.compare", "seed", -1, InputError),
        ("validate.compare", "gamma2", "20", InputError),
@@ -169,11 +171,14 @@ CASES = (
        ("designer.certify", "delay_bound_s", "0.05", ParameterError),
        ("designer.certify", "delay_bound_s", 0, ParameterError),
        ("designer.certify", "delay_bound_s", math.nan, ParameterError),
+       ("designer.certify", "delay_bound_s", 1e9, ParameterError),  # never ended
+       ("designer.certify", "delay_bound_s", 1e-9, ParameterError),
        ("designer.certify", "allow_foreign_gains", 0, ParameterError),
        ("designer.exact_analysis", "controller", None, GainsFileError),
        ("designer.exact_analysis", "controller", TF_4_IN, GainsFileError),
        ("designer.exact_analysis", "vehicle", [], ParameterError),
        ("designer.exact_analysis", "delay_bound_s", -1.0, ParameterError),
+       ("designer.exact_analysis", "delay_bound_s", 1e6, ParameterError),  # never ended
        ("designer.design", "vehicle", 5, ParameterError),
        ("designer.design", "feedback", 5, ParameterError),
        ("designer.design", "feedback", "full", ParameterError),

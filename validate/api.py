@@ -281,7 +281,7 @@ def bump(controllers: Sequence[ControllerLike] = ("passive", "state", "output"),
         The true sprung mass [kg], finite and > 0, inside the vehicle's design range unless
         `allow_mass_outside_range`.
     delay_s : float or None
-        The actuator delay [s], finite, >= 0 and whole time steps (default None: the delay
+        The actuator delay [s], in [0, 1] and whole time steps (default None: the delay
         profile's largest delay, else 0).
     vehicle : str, os.PathLike, Vehicle or None
         A preset name, a vehicle file or a Vehicle (default None: the paper's).
@@ -359,7 +359,7 @@ def random_road(controllers: Sequence[ControllerLike] = ("passive", "state", "ou
         The true sprung mass [kg], finite and > 0, inside the vehicle's design range unless
         `allow_mass_outside_range`.
     delay_s : float or None
-        The actuator delay [s], finite, >= 0 and whole time steps (default None: the delay
+        The actuator delay [s], in [0, 1] and whole time steps (default None: the delay
         profile's largest delay, else 0).
     vehicle : str, os.PathLike, Vehicle or None
         A preset name, a vehicle file or a Vehicle (default None: the paper's).
@@ -448,14 +448,14 @@ def compare(controllers: Sequence[ControllerLike] = compare_scenario.BUILTIN_CON
         Sprung masses [kg], each finite and > 0, inside the design range unless
         `allow_mass_outside_range` (default None: the range's ends and nominal).
     delays_s : list of float or None
-        Actuator delays [s], each finite, >= 0 and whole steps of both time steps (default
-        None: 0, half the bound, the bound).
+        Actuator delays [s], each in [0, 1] and whole steps of both time steps, at least one
+        within the vehicle's delay bound (default None: 0, half the bound, the bound).
     n_roads : int
         Random roads per (controller, mass, delay), an integer >= 1.
     seed : int
         The seed of the roads, an integer >= 0.
     gamma2 : float
-        The GH2 bound gamma_2 of the certificates [-], in [1e-6, 1e6].
+        The GH2 bound gamma_2 of the certificates [-], in [1e-3, 1e6].
     effects : Effects or None
         MuJoCo-only effects (default None: the vehicle's).
     allow_mass_outside_range : bool
@@ -490,6 +490,11 @@ def compare(controllers: Sequence[ControllerLike] = compare_scenario.BUILTIN_CON
     v = _vehicle(vehicle)
     for m in masses or ():
         _mass(v, "masses_kg", m, allow_mass)
+    if delays is not None and not any(d <= v.delay_bound_s * (1 + 1e-9) for d in delays):
+        # the rule of CompareConfig, here before the built-in controllers are designed
+        raise InputError(f"delays_s {list(delays)}: none is within the delay bound "
+                         f"{v.delay_bound_s:g} s of vehicle {v.name!r}, up to which the "
+                         f"leaderboard ranks (delays beyond it are shown beside)")
     chosen = tuple(c for c in _controllers(controllers, v, allow_foreign) if not c.is_passive)
     if not chosen:
         raise InputError("controllers must name at least one controller besides passive")
