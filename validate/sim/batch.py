@@ -324,9 +324,10 @@ def _call(method, diverged: list[str | None], time_s: float) -> None:
     try:
         method()
     except SimulationError as exc:
+        reason = " ".join(str(exc).split())  # MuJoCo's message, on one line
         for i in exc.ids:
             if diverged[int(i)] is None:
-                diverged[int(i)] = f"mujoco rollout diverged by t = {time_s:.3f} s ({exc})"
+                diverged[int(i)] = f"mujoco rollout diverged by t = {time_s:.3f} s ({reason})"
 
 
 def _check_batch(batch: Batch, state: np.ndarray, diverged: list[str | None],
