@@ -3,6 +3,7 @@
 A command line is a tuple of `Command`s, one module each (`designer/cli/certify.py`, ...),
 run by `run`: parse, call `command.run(args)`, and turn the outcome into its exit code
 (`suite.errors`): an `InputError` is one line and exit 2, a `WriteError` one line and exit 3,
+a `ControllerError` (a Python controller that misbehaved) one line and exit 4,
 an interrupt exit 130: SIGTERM and SIGHUP interrupt a command as Ctrl-C (SIGINT) does
 (`suite.signals`). Commands raise; they do not print errors. Heavy imports (mujoco, cvxpy,
 rerun, matplotlib) belong inside `Command.run`, so `--help` is instant.
@@ -24,8 +25,10 @@ from typing import NoReturn
 from suite import signals
 from suite.errors import (
     EXIT_BAD_INPUT,
+    EXIT_CONTROLLER_FAILED,
     EXIT_INTERRUPTED,
     EXIT_WRITE_FAILED,
+    ControllerError,
     InputError,
     WriteError,
 )
@@ -88,6 +91,9 @@ def run(prog: str, description: str, commands: Sequence[Command],
     except WriteError as exc:
         warn(f"{prog} {args.command}: error: the work was done but {exc}")
         return EXIT_WRITE_FAILED
+    except ControllerError as exc:
+        warn(f"{prog} {args.command}: error: {exc}")
+        return EXIT_CONTROLLER_FAILED
     except KeyboardInterrupt:
         by = signals.last_interrupt()
         warn(f"{prog} {args.command}: interrupted{f' by {by}' if by else ''}")

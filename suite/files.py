@@ -650,6 +650,16 @@ def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
 def read_text(path: str | os.PathLike, *, what: str, max_bytes: int = MAX_INPUT_BYTES) -> str:
     """The text of an input file, or InputError naming the file: missing, not a regular file,
     larger than `max_bytes`, or not UTF-8."""
+    data = read_bytes(path, what=what, max_bytes=max_bytes)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{what} {str(path)!r} is not UTF-8 text (byte {exc.start})") from None
+
+
+def read_bytes(path: str | os.PathLike, *, what: str, max_bytes: int = MAX_INPUT_BYTES) -> bytes:
+    """The bytes of an input file, or InputError naming the file: missing, not a regular file,
+    or larger than `max_bytes`."""
     p = Path(path)
     try:
         st = os.stat(p)
@@ -669,10 +679,7 @@ def read_text(path: str | os.PathLike, *, what: str, max_bytes: int = MAX_INPUT_
         raise InputError(f"cannot read {what} {str(p)!r}: {exc.strerror or exc}") from None
     if len(data) > max_bytes:
         raise InputError(f"{what} {str(p)!r} is over the cap of {max_bytes} bytes")
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{what} {str(p)!r} is not UTF-8 text (byte {exc.start})") from None
+    return data
 
 
 def parse_json(text: str, *, source: str) -> Any:

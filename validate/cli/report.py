@@ -37,7 +37,8 @@ def config_from_args(args: argparse.Namespace):
 
     vehicle = options.vehicle_from_args(args)
     loaded = options.load_controller_files(args.gains, vehicle,
-                                           allow_foreign=args.allow_foreign_gains)
+                                           allow_foreign=args.allow_foreign_gains,
+                                           python=options.python_controller_args(args))
     cli.count("--seed", args.seed, minimum=0)
     dt = options.timestep_from_args(args, "--random-timestep-s")
     config = ReportConfig(gains=tuple(spec for spec, _ in loaded), reduced=args.reduced,
