@@ -441,10 +441,9 @@ def test_a_bad_measurement_matrix_is_exit_2(C, reason, tmp_path, capsys):
 def test_a_model_mujoco_refuses_is_exit_2_in_one_line(capsys):
     code, _, err = run("validate", ["bump", "--mass", "1e-300", "--allow-mass-outside-range",
                                     "--no-recording"], capsys)
-    assert code == EXIT_BAD_INPUT
-    last = err.strip().splitlines()[-1]  # after the warning about the range
-    assert "MuJoCo refuses to compile the model" in last and "mass" in last
-    assert "Traceback" not in err
+    # refused before MuJoCo sees it: the mass is outside the scale of designer/vehicle.py
+    # (which keeps every mass far above MuJoCo's mjMINVAL); MuJoCo's own refusal is the net
+    one_line_error(code, err, "--mass 1e-300 kg", "outside [0.001, 1e+06] kg")
 
 
 # -- 5. Signals ---------------------------------------------------------------------------------
