@@ -768,7 +768,13 @@ def number_list(value: Any, where: str, *, length: int | None = None, positive: 
 
 
 def string(value: Any, where: str) -> str:
-    """A string, or InputError naming `where`."""
+    """A string of Unicode text, or InputError naming `where` (JSON's "\\ud800", a lone
+    surrogate, is no character: no UTF-8 file, terminal or recording can hold it)."""
     if not isinstance(value, str):
         raise InputError(f"{where} must be a string, got {_show(value)}")
+    try:
+        value.encode("utf-8")
+    except UnicodeEncodeError as exc:
+        raise InputError(f"{where} is not Unicode text: a lone surrogate at character "
+                         f"{exc.start}") from None
     return value

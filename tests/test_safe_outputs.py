@@ -233,7 +233,6 @@ HOSTILE_NAMES = {
     "control characters": "\x1b[31mred\r\n",
     "dots": "..",
     "an option": "-rf",
-    "a lone surrogate": "\ud800x",
 }
 
 
@@ -256,6 +255,18 @@ def test_a_controller_name_never_leaves_the_recordings_folder(name, tmp_path, ca
     assert everything == ["a", "a/b", "a/b/work", "a/b/work/recordings",
                           f"a/b/work/recordings/{written[0].name}", "g.json"]
     assert not Path("/tmp/ABSOLUTE.rrd").exists()
+
+
+def test_a_name_that_is_not_unicode_text_is_exit_2_before_any_work(tmp_path, capsys,
+                                                                   monkeypatch):
+    """A lone surrogate ("\\ud800" in JSON) cannot be written to a UTF-8 report, a terminal or
+    a recording: the file is refused, naming the field."""
+    monkeypatch.chdir(tmp_path)
+    path = gains(tmp_path / "g.json", "\ud800x")
+    code, out, err = run("validate", [*FAST_BUMP, "--controller", "state", "--gains",
+                                      str(path)], capsys)
+    one_line_error(code, err, "name is not Unicode text: a lone surrogate at character 0")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["g.json"]
 
 
 def test_names_that_clean_to_the_same_text_get_distinct_files(tmp_path, capsys, monkeypatch):
@@ -328,7 +339,8 @@ def test_safe_file_name_rules():
     clean = files.safe_file_name
     assert clean("bump_256kg_0ms_load+64kg@1-3s_paper-state", ".rrd") == \
         "bump_256kg_0ms_load+64kg@1-3s_paper-state.rrd"  # a clean name is unchanged
-    for name in [*HOSTILE_NAMES.values(), "", ".", ".hidden", "a" * 1000, "x~y", "a..b"]:
+    for name in [*HOSTILE_NAMES.values(), "", ".", ".hidden", "a" * 1000, "x~y", "a..b",
+                 "\ud800x"]:
         out = clean(name, ".rrd")
         assert SAFE.fullmatch(out), (name, out)
         assert len(out) <= files.MAX_FILE_NAME
