@@ -17,6 +17,7 @@ import numpy as np
 from designer.parameters import GRAVITY_M_PER_S2, QuarterCar
 from mjcf import mujoco_log  # noqa: F401  (MuJoCo's warnings recorded, not printed or logged)
 from mjcf.errors import ModelError
+from suite import checks
 
 QUARTER_CAR_XML = Path(__file__).with_name("quarter_car.xml")
 
@@ -56,11 +57,12 @@ class Effects:
     actuator_lag_s: float | None = None
 
     def __post_init__(self) -> None:
+        for name in ("one_sided_tyre", "bump_stops"):
+            checks.boolean(name, getattr(self, name), error=ModelError)
         for name in ("actuator_force_limit_n", "actuator_lag_s"):
             value = getattr(self, name)
-            if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value)
-                                          and value > 0):
-                raise ModelError(f"{name} must be finite and > 0, got {value!r}")
+            if value is not None:
+                checks.number(name, value, positive=True, error=ModelError)
 
     @property
     def any(self) -> bool:

@@ -429,3 +429,18 @@ def test_gains_built_in_python_take_numbers_only(keyword, value):
     with pytest.raises(GainsFileError, match=rf"^{keyword}\W"):
         designer.Gains(**{**good, keyword: value})
     assert designer.Gains(**good).K.shape == (2, 1)
+
+
+@pytest.mark.parametrize("make, keyword", [
+    (lambda: validate.Effects(one_sided_tyre="yes"), "one_sided_tyre"),
+    (lambda: validate.Effects(bump_stops=1), "bump_stops"),
+    (lambda: validate.Effects(actuator_force_limit_n="5"), "actuator_force_limit_n"),
+    (lambda: validate.Effects(actuator_lag_s=True), "actuator_lag_s"),
+    (lambda: validate.Bump(height_m=True), "bump_height_m"),
+    (lambda: validate.Bump(length_m="10"), "bump_length_m"),
+    (lambda: validate.Bump(speed_m_per_s=10**400), "speed_m_per_s")])
+def test_the_exported_value_classes_take_booleans_and_numbers_only(make, keyword):
+    with pytest.raises(InputError, match=rf"^{keyword} must be"):
+        make()
+    assert validate.Bump(height_m=np.float32(0.05)).duration_s == pytest.approx(0.8)
+    assert validate.Effects(bump_stops=np.bool_(True)).any

@@ -16,6 +16,7 @@ from typing import Protocol
 import numpy as np
 
 from designer.vehicle import ScenarioDefaults
+from suite import checks
 from validate.errors import RoadError
 
 
@@ -34,8 +35,12 @@ class Road(Protocol):
 
 def _require_positive(**values: float) -> None:
     for name, value in values.items():
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise RoadError(f"{name} must be finite and > 0, got {value!r}")
+        try:  # a number (numpy scalars too), not a boolean; a 400-digit int overflows
+            ok = checks.is_number(value) and math.isfinite(value) and value > 0
+        except OverflowError:
+            ok = False
+        if not ok:
+            raise RoadError(f"{name} must be finite and > 0, got {checks.show(value)}")
 
 
 @dataclass(frozen=True)
