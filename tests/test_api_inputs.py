@@ -243,6 +243,11 @@ def _label(case) -> str:
 @pytest.fixture(scope="module", autouse=True)
 def warm():
     """Load what every call needs once, so that the time of a refusal is the checks' alone."""
+    import designer.cli.certify  # noqa: F401  (the modules the functions import when called)
+    import designer.cli.design  # noqa: F401
+    import designer.executors  # noqa: F401
+    import designer.lmi  # noqa: F401
+    import designer.search  # noqa: F401
     validate.controller(control.tf([-1.0], [0.01, 1.0]), C_y=[[0.0, 0.0, 1.0, 0.0]])
     designer.load_vehicle("ctms-bus")
 
