@@ -120,18 +120,39 @@ def ignore_interrupts() -> None:
             signal.signal(s, signal.SIG_IGN)
 
 
+def _exists(pid: int) -> bool:
+    """The process runs (a zombie, dead but not yet reaped by its parent, does not)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # another user's process of that pid: it exists
+        pass
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as fh:
+            return fh.read().rsplit(b")", 1)[1].split()[0] != b"Z"
+    except (OSError, IndexError):  # no /proc (not Linux): the signal test alone
+        return True
+
+
 def detach_worker(parent_pid: int) -> None:
     """In a worker process: leave the interrupts to the parent (ignore them) and exit as soon
-    as the parent `parent_pid` is gone (a daemon thread checks every
-    `PARENT_CHECK_INTERVAL_S`; a pool worker would otherwise wait for work forever)."""
+    as the process `parent_pid` that made the pool is gone (or a zombie), or the worker's own
+    parent (the same process, or a fork server) changes: a daemon thread checks every
+    `PARENT_CHECK_INTERVAL_S`; a pool worker would otherwise wait for work forever. A worker
+    that starts after its parent died (spawned workers start slowly) exits at once."""
     ignore_interrupts()
-    if os.getppid() != parent_pid:
+    first = os.getppid()
+
+    def orphaned() -> bool:
+        return os.getppid() != first or not _exists(parent_pid)
+
+    if orphaned():
         os._exit(0)
 
     def watch() -> None:
-        while True:
+        while not orphaned():
             time.sleep(PARENT_CHECK_INTERVAL_S)
-            if os.getppid() != parent_pid:
-                os._exit(0)
+        os._exit(0)
 
     threading.Thread(target=watch, name="parent-watch", daemon=True).start()

@@ -172,15 +172,19 @@ def test_pool_workers_ignore_the_interrupts_and_are_ended_at_once_on_request():
         kill_all(children(os.getpid()))
 
 
-def test_pool_workers_end_when_their_parent_is_killed_by_sigkill(tmp_path):
+@pytest.mark.parametrize("context", ["fork", "spawn", "forkserver"])
+def test_pool_workers_end_when_their_parent_is_killed_by_sigkill(context, tmp_path):
+    """With every start method (a fork server is the workers' parent there, Python 3.14's
+    default on Linux): the pool works, and its workers exit once the command is gone."""
     script = tmp_path / "pool.py"
     script.write_text(
-        "import os, signal, sys, time\n"
+        "import multiprocessing, os, signal\n"
         "from suite import cluster\n"
-        "pool = cluster.process_pool(2)\n"
-        "list(pool.map(abs, range(4)))\n"
-        "print(' '.join(str(p) for p in pool._processes), flush=True)\n"
-        "os.kill(os.getpid(), signal.SIGKILL)\n")
+        "if __name__ == '__main__':\n"
+        f"    pool = cluster.process_pool(2, mp_context=multiprocessing.get_context({context!r}))\n"
+        "    assert list(pool.map(abs, range(-4, 0))) == [4, 3, 2, 1]\n"
+        "    print(' '.join(str(p) for p in pool._processes), flush=True)\n"
+        "    os.kill(os.getpid(), signal.SIGKILL)\n")
     done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
                           timeout=TIMEOUT_S, cwd=Path(__file__).resolve().parents[1])
     assert done.returncode == -signal.SIGKILL, done.stderr
