@@ -92,17 +92,26 @@ def boolean(name: str, value: Any, *, error: Error = InputError) -> bool:
 
 def string(name: str, value: Any, *, choices: Sequence[str] | None = None,
            error: Error = InputError) -> str:
-    """A non-empty string without NUL or other control characters (one of `choices` if
-    given)."""
+    """A non-empty string without NUL or other control characters, that UTF-8 can hold (no
+    lone surrogate) (one of `choices` if given)."""
     if choices is not None:
         if not isinstance(value, str) or value not in choices:
             raise error(f"{name} must be one of {', '.join(map(repr, choices))}, got "
                         f"{show(value)}")
         return value
-    if not isinstance(value, str) or not value or any(ord(ch) < 32 for ch in value):
-        raise error(f"{name} must be a non-empty string without control characters, got "
+    if (not isinstance(value, str) or not value or any(ord(ch) < 32 for ch in value)
+            or not value.isprintable() and not _utf8(value)):
+        raise error(f"{name} must be a non-empty UTF-8 string without control characters, got "
                     f"{show(value)}")
     return value
+
+
+def _utf8(text: str) -> bool:
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
 
 
 def is_path(value: Any) -> bool:

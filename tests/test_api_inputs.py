@@ -148,6 +148,8 @@ CASES = (
        ("validate.controller", "obj", SS_TWO_OUT, GainsFileError),
        ("validate.controller", "name", 5, InputError),
        ("validate.controller", "name", "", InputError),
+       ("validate.controller", "name", "lone \ud800 surrogate", InputError),
+       ("validate.controller", "name", "line\nbreak", InputError),
        ("validate.controller", "C_y", "x", InputError),
        ("validate.controller", "C_y", np.full((4, 4), np.nan), InputError),
        ("validate.controller", "C_y", np.ones((4, 3)), InputError),
