@@ -204,8 +204,10 @@ class LocalPoolExecutor:
         self._abandoned = False  # a map_chunks was interrupted
 
     def map_chunks(self, chunks: Sequence[np.ndarray]) -> list[np.ndarray]:
-        futures = [self._pool.submit(_evaluate_chunk_in_pool, c) for c in chunks]
-        try:
+        futures = []
+        try:  # an interrupt may come while submitting (the first submit starts the workers)
+            for c in chunks:
+                futures.append(self._pool.submit(_evaluate_chunk_in_pool, c))
             return [f.result() for f in futures]
         except BaseException:  # an interrupt: drop the queued work so the pool is free soon
             for f in futures:

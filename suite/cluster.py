@@ -139,7 +139,8 @@ def close_pool(pool: ProcessPoolExecutor, *, now: bool = False) -> None:
         # The pool's manager thread sees the workers gone and closes its wake-up pipe; until
         # it has, the interpreter's exit hook may write to that pipe as it closes (a traceback
         # at exit, Python 3.11).
-        manager.join(max(0.0, deadline - time.monotonic()))
+        with contextlib.suppress(RuntimeError):  # interrupted before the thread started
+            manager.join(max(0.0, deadline - time.monotonic()))
 
 
 class TaskRunner:
@@ -193,8 +194,10 @@ class TaskRunner:
                 raise
         if self._pool is None:
             self._pool = process_pool(self.n_workers)
-        futures = [self._pool.submit(function, a) for a in arguments]
-        try:
+        futures = []
+        try:  # an interrupt may come while submitting (the first submit starts the workers)
+            for a in arguments:
+                futures.append(self._pool.submit(function, a))
             for k, future in enumerate(as_completed(futures), 1):
                 future.result()  # raise a task's error at once
                 done(k)
