@@ -103,6 +103,9 @@ def _state_space(data: dict, where: str, *, inputs: int) -> StateSpace:
     return StateSpace(A, B, C, D)
 
 
+# The longest control period (and discrete sample time) an lti controller may have: slower than
+# 1 Hz cannot act on a suspension's body (1-2 Hz) or wheel-hop (10-15 Hz) modes.
+MAX_CONTROL_PERIOD_S = 1.0
 # The largest lti controller the suite runs: synthesised suspension controllers have the
 # plant's 4 states plus their weights' (tens at most); a 300-state controller under the 1 MiB
 # file cap would take minutes per bump on both models.
@@ -125,13 +128,24 @@ class LTIController:
     kind = "lti"
 
     def __post_init__(self) -> None:
-        if self.systems and self.systems[0].order > MAX_LTI_ORDER:
+        if not isinstance(self.name, str):
+            raise GainsFileError(f"name must be a string, got {self.name!r}")
+        if not (isinstance(self.systems, tuple | list) and self.systems
+                and all(isinstance(x, StateSpace) for x in self.systems)):
+            raise GainsFileError(f"systems must be a non-empty tuple of StateSpace, got "
+                                 f"{self.systems!r}")
+        object.__setattr__(self, "systems", tuple(self.systems))
+        if self.systems[0].order > MAX_LTI_ORDER:
             raise GainsFileError(f"controller {self.name!r} has {self.systems[0].order} states, "
                                  f"over the cap of {MAX_LTI_ORDER} (the work per step grows as "
                                  f"the square of the order; reduce it, e.g. by balanced "
                                  f"truncation)")
-        C_y = np.atleast_2d(np.asarray(self.C_y, dtype=float))
-        if C_y.shape[1] != N_STATES or not np.all(np.isfinite(C_y)) or not np.any(C_y):
+        try:
+            C_y = np.atleast_2d(np.asarray(self.C_y, dtype=float))
+        except (TypeError, ValueError):
+            raise GainsFileError(f"C_y must be a p x {N_STATES} matrix of numbers, got "
+                                 f"{self.C_y!r}") from None
+        if C_y.ndim != 2 or C_y.shape[1] != N_STATES or not np.all(np.isfinite(C_y)) or not np.any(C_y):
             raise GainsFileError(f"C_y must be a finite, non-zero p x {N_STATES} matrix, "
                                  f"got shape {C_y.shape}")
         object.__setattr__(self, "C_y", C_y)
@@ -144,8 +158,14 @@ class LTIController:
             raise GainsFileError("a scheduled controller gives two vertices, each with A, B, C, D")
         for name in ("dt_s", "control_period_s"):
             value = getattr(self, name)
-            if value is not None and not (math.isfinite(value) and value > 0):
-                raise GainsFileError(f"{name} must be finite and > 0, got {value!r}")
+            if value is None:
+                continue
+            if isinstance(value, bool) or not isinstance(value, int | float | np.integer
+                                                         | np.floating):
+                raise GainsFileError(f"{name} must be a number [s], got {value!r}")
+            if not (math.isfinite(value) and 0 < value <= MAX_CONTROL_PERIOD_S):
+                raise GainsFileError(f"{name} must be > 0 and at most {MAX_CONTROL_PERIOD_S:g} s "
+                                     f"(a suspension's modes lie at 1-15 Hz), got {value!r}")
 
     @property
     def order(self) -> int:
@@ -556,7 +576,9 @@ def controller_from_dict(data: Any, *, source: str, default_name: str) -> Contro
             systems = (_state_space(data, f"{source}:", inputs=p),)
         return LTIController(name, C_y, systems, dt, period, vertices, extra)
     except InputError as exc:
-        raise GainsFileError(str(exc)) from None
+        message = str(exc)  # a check of the built controller does not know the file: name it
+        raise GainsFileError(message if message.startswith(source) else f"{source}: {message}"
+                             ) from None
 
 
 def controller_note(spec: Controller, vehicle: Any, *, allow_foreign: bool,

@@ -299,6 +299,8 @@ def _lti(name, n_states, **extra):
 @pytest.mark.parametrize("spec, needle", [
     (_lti("huge", 300), "A has 300 rows: over the cap of 64 controller states"),
     (_lti("odd-period", 0, control_period_s=0.00015), "is not a whole number of time steps"),
+    ({**_lti("slow", 1), "dt_s": 1e300}, "dt_s must be > 0 and at most 1 s"),
+    (_lti("slow-period", 1, control_period_s=2.0), "control_period_s must be > 0 and at most 1 s"),
 ])
 @pytest.mark.parametrize("command", ["bump", "random"])
 def test_a_controller_file_that_cannot_run_is_refused_before_any_simulation(
@@ -315,3 +317,15 @@ def test_a_controller_file_that_cannot_run_is_refused_before_any_simulation(
     lines = err.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], err  # no progress line: the passive roads
     # did not run first
+    assert "c.json" in lines[0] or spec["name"] in lines[0]  # names the file or the controller
+
+
+@pytest.mark.parametrize("kwargs, needle", [
+    (dict(name=5, C_y=np.eye(4), systems=()), "name must be a string"),
+    (dict(name="a", C_y=np.eye(4), systems=()), "systems must be a non-empty tuple"),
+])
+def test_an_lti_controller_built_in_python_checks_its_fields(kwargs, needle):
+    from designer.controllers import LTIController
+
+    with pytest.raises(GainsFileError, match=needle):
+        LTIController(**kwargs)
