@@ -71,7 +71,10 @@ the closest known one), a missing key, a string or boolean where a number belong
 non-finite or non-positive value, a number outside its scale (designer.vehicle.KEY_BOUNDS)
 is an InputError naming the file, the table and the key; and each corner's quarter car
 (its axle's wheel station over its design range and at its static mass in every load case)
-passes the quarter car's time-scale and delay-bound checks (designer.vehicle.check_scale).
+passes the quarter car's time-scale and delay-bound checks (designer.vehicle.check_scale),
+and the unladen body's pitch and roll modes lie within the same 0.1-1000 rad/s (estimated
+as sqrt(sum k x_i^2 / I): on the suspension springs against the upper bound, on the springs
+in series with the tyres against the lower one).
 """
 
 from __future__ import annotations
@@ -88,6 +91,7 @@ import numpy as np
 from designer.errors import ParameterError
 from designer.parameters import GRAVITY_M_PER_S2, MassRange, QuarterCar
 from designer.vehicle import (
+    FREQUENCY_BOUNDS_RAD_PER_S,
     PRESET_PACKAGE,
     Actuator,
     ScenarioDefaults,
@@ -720,6 +724,32 @@ def check_corner_scale(car: WholeCar, *, where: str) -> None:
         check_dynamics(qc, masses, where=at, names={"sprung_mass_kg": "corner sprung mass"})
         check_delay_bound(f"{where} [design] delay_bound_s", car.design.delay_bound_s, qc,
                           MassRange(min(masses), max(masses)))
+    _check_body_modes(car, where=where)
+
+
+def _check_body_modes(car: WholeCar, *, where: str) -> None:
+    """The unladen body's pitch (and roll) frequency within designer.vehicle's
+    FREQUENCY_BOUNDS_RAD_PER_S: sqrt(sum k x_i^2 / I) on the suspension springs (tyres rigid,
+    an upper bound of the coupled mode, held to the upper bound) and on the springs in series
+    with the tyres (a lower bound, held to the lower bound); InputError naming the inertia."""
+    lo, hi = FREQUENCY_BOUNDS_RAD_PER_S
+    loaded = car.loaded(EMPTY_LOAD_CASE)
+    axles = [car.axle(c) for c in car.corners]
+    springs = np.array([a.suspension_stiffness_n_per_m for a in axles])
+    tyres = np.array([a.tyre_stiffness_n_per_m for a in axles])
+    series = springs * tyres / (springs + tyres)
+    modes = [("pitch_inertia_kg_m2", car.pitch_inertia_kg_m2, loaded.corner_x_m, 0.0)]
+    if car.is_full:
+        bars = sum(car.axle(a).anti_roll_bar_n_m_per_rad for a in AXLES)
+        modes.append(("roll_inertia_kg_m2", car.roll_inertia_kg_m2, loaded.corner_y_m, bars))
+    for key, inertia, arm, bar in modes:
+        fast = math.sqrt((float(springs @ arm ** 2) + bar) / inertia)
+        slow = math.sqrt(float(series @ arm ** 2) / inertia)
+        if not (fast <= hi and slow >= lo):
+            raise InputError(f"{where} [whole_car] {key} {inertia:g} kg m^2 puts the body's "
+                             f"{key.split('_')[0]} mode near {fast if fast > hi else slow:.3g} "
+                             f"rad/s, outside [{lo:g}, {hi:g}] rad/s (the time scales the "
+                             f"integrators are built for; designer/vehicle.py)")
 
 
 

@@ -185,6 +185,14 @@ def test_whole_car_numbers_are_held_to_the_scale(tmp_path, capsys):
     path = vehicle_file(tmp_path, preset="paper-half-car", unsprung_mass_kg="1e-2")
     refused("validate", ["random", "--vehicle", str(path), "--tests", "1", "--no-recording"],
             capsys, "[whole_car.front]", "rad/s")
+    # a body whose pitch mode RK4 cannot follow at the random road's step (it diverged)
+    path = vehicle_file(tmp_path, preset="paper-half-car", pitch_inertia_kg_m2="1e-3")
+    refused("validate", ["random", "--vehicle", str(path), "--tests", "1", "--no-recording"],
+            capsys, "pitch_inertia_kg_m2 0.001 kg m^2", "pitch mode near 7.5e+03 rad/s")
+    path = vehicle_file(tmp_path, preset="paper-full-car", roll_inertia_kg_m2="1e7",
+                        pitch_inertia_kg_m2="1e7")
+    refused("validate", ["bump", "--vehicle", str(path), "--no-recording"], capsys,
+            "roll_inertia_kg_m2 1e+07 kg m^2", "roll mode near")
 
 
 def test_the_presets_and_the_corners_of_the_scale_load():
@@ -293,6 +301,22 @@ def test_compare_config_refuses_them_too():
     ("validate", ["bump", "--mass", "320", "--no-recording", "--delay-profile",
                   "sinusoidal,min_ms=0,max_ms=1e300,rate_hz=1"], "max_delay_s must be in [0, 1]"),
     ("validate", ["bump", "--mass", "1e400"], "--mass must be finite"),
+    ("validate", ["bump", "--mass", "320", "--tyre-damping-n-s-per-m", "1e300",
+                  "--no-recording"], "--tyre-damping-n-s-per-m 1e+300 N s/m is outside"),
+    ("validate", ["bump", "--mass", "320", "--tyre-damping-n-s-per-m", "1e7",
+                  "--no-recording"], "rad/s"),
+    ("validate", ["bump", "--mass", "320", "--bump-height-m", "1e300", "--no-recording"],
+     "--bump-height-m 1e+300 m is outside [1e-06, 10] m"),
+    ("validate", ["bump", "--vehicle", "paper-half-car", "--bump-height-m", "1e300",
+                  "--no-recording"], "--bump-height-m 1e+300 m"),
+    ("validate", ["random", "--mass", "320", "--speed-kmh", "1e5", "--tests", "1",
+                  "--no-recording"], "--speed-kmh 100000 km/h"),
+    ("validate", ["bump", "--mass", "320", "--actuator-lag-ms", "1e-300", "--no-recording"],
+     "--actuator-lag-ms 1e-300 ms is outside [1e-06, 10] s"),
+    ("validate", ["bump", "--mass", "320", "--actuator-force-limit-n", "1e300",
+                  "--no-recording"], "--actuator-force-limit-n 1e+300 N"),
+    ("validate", ["bump", "--mass", "320", "--no-recording", "--load-event",
+                  "step,time_s=0.4,mass_kg=1e300"], "--load-event: a sprung mass of 1e+300 kg"),
     ("validate", ["random", "--mass", "320", "--tests", "1" + "0" * 400], "--tests must be in"),
     ("designer", ["bench", "--repeats", "1" + "0" * 400], "--repeats must be in"),
     ("designer", ["design", "--population", "1" + "0" * 400, "--out", "never.json"],

@@ -37,13 +37,16 @@ def scenario_from_args(args: argparse.Namespace):
     timestep_s = options.timestep_from_args(args)
     delay_s, delay_profile = options.delay_profile_from_args(args, timestep_s)
 
-    def given(option: str, value: float | None, default: float) -> float:
-        return default if value is None else cli.positive(option, value)
+    def given(option: str, value: float | None, default: float, key: str) -> float:
+        return default if value is None else options.scaled_option(
+            option, key, cli.positive(option, value))
 
-    bump = Bump(height_m=given("--bump-height-m", args.bump_height_m, defaults.bump_height_m),
-                length_m=given("--bump-length-m", args.bump_length_m, defaults.bump_length_m),
+    bump = Bump(height_m=given("--bump-height-m", args.bump_height_m, defaults.bump_height_m,
+                               "bump_height_m"),
+                length_m=given("--bump-length-m", args.bump_length_m, defaults.bump_length_m,
+                               "bump_length_m"),
                 speed_m_per_s=kmh_to_m_per_s(given("--speed-kmh", args.speed_kmh,
-                                                   defaults.bump_speed_kmh)))
+                                                   defaults.bump_speed_kmh, "bump_speed_kmh")))
     effects, estimated_mass_kg = options.effects_from_args(args, car)
     mass_estimator = options.mass_estimator_from_args(args)
     load_events = options.load_events_from_args(

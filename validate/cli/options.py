@@ -206,7 +206,22 @@ def car_from_args(args: argparse.Namespace):
     if args.tyre_damping_n_s_per_m is not None:
         ct = cli.nonnegative("--tyre-damping-n-s-per-m", args.tyre_damping_n_s_per_m)
         car = replace(car, tyre_damping_n_s_per_m=ct)
+        scaled_option("--tyre-damping-n-s-per-m", "tyre_damping_n_s_per_m", ct)
+        from designer.vehicle import check_dynamics
+
+        check_dynamics(car, (mass,), where=f"--tyre-damping-n-s-per-m {ct:g} at --mass {mass:g}")
     return car
+
+
+def scaled_option(option: str, key: str, value: float, *, ms: bool = False) -> float:
+    """An option's value within designer.vehicle.KEY_BOUNDS[key] (the vehicle file's key it
+    overrides; `ms`: the option is in ms, the key in s), or InputError naming the option;
+    returns the value as given."""
+    from designer.vehicle import check_bounds, unit_of
+
+    check_bounds(option, key, value * 1e-3 if ms else value,
+                 shown=f"{value:g} ms" if ms else f"{value:g}{unit_of(key)}")
+    return value
 
 
 def check_in_range(option: str, mass_kg: float, *, allow: bool, vehicle) -> None:
@@ -230,9 +245,12 @@ def effects_from_args(args: argparse.Namespace, car):
     base = Effects.of_vehicle(vehicle_from_args(args))
     lag_s, limit = base.actuator_lag_s, base.actuator_force_limit_n
     if args.actuator_lag_ms is not None:
-        lag_s = cli.positive("--actuator-lag-ms", args.actuator_lag_ms) * 1e-3
+        lag_s = scaled_option("--actuator-lag-ms", "lag_s",
+                              cli.positive("--actuator-lag-ms", args.actuator_lag_ms),
+                              ms=True) * 1e-3
     if args.actuator_force_limit_n is not None:
-        limit = cli.positive("--actuator-force-limit-n", args.actuator_force_limit_n)
+        limit = scaled_option("--actuator-force-limit-n", "force_limit_n",
+                              cli.positive("--actuator-force-limit-n", args.actuator_force_limit_n))
     effects = Effects(one_sided_tyre=args.one_sided_tyre or base.one_sided_tyre,
                       bump_stops=args.bump_stops or base.bump_stops,
                       actuator_force_limit_n=limit, actuator_lag_s=lag_s)
@@ -492,9 +510,13 @@ def load_events_from_args(args: argparse.Namespace, *, initial_mass_kg: float, d
         events.append(event)
     if events:
         try:
-            mass_schedule(events, initial_mass_kg, n_steps=n_steps, timestep_s=timestep_s)
+            schedule = mass_schedule(events, initial_mass_kg, n_steps=n_steps, timestep_s=timestep_s)
         except InputError as exc:
             raise InputError(f"--load-event: {exc}") from None
+        from designer.vehicle import check_bounds
+
+        for m in schedule.masses_kg:  # the masses it reaches, at the vehicle file's scale
+            check_bounds("--load-event: a sprung mass of", "sprung_mass_kg", float(m))
     return tuple(events)
 
 

@@ -46,7 +46,8 @@ def scenario_from_args(args: argparse.Namespace):
     mass_estimator = options.mass_estimator_from_args(args)
     defaults = options.vehicle_from_args(args).scenario
     speed = kmh_to_m_per_s(defaults.random_speed_kmh if args.speed_kmh is None
-                           else cli.positive("--speed-kmh", args.speed_kmh))
+                           else options.scaled_option("--speed-kmh", "random_speed_kmh",
+                                                      cli.positive("--speed-kmh", args.speed_kmh)))
     road = defaults.random_road_class if args.road is None else args.road
     cli.count("--tests", args.tests, minimum=1, maximum=options.MAX_RANDOM_TESTS)
     cli.count("--seed", args.seed, minimum=0)

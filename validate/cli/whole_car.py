@@ -79,7 +79,8 @@ def _car(args: argparse.Namespace, vehicle: WholeCar) -> WholeCar:
     ct = getattr(args, "tyre_damping_n_s_per_m", None)
     if ct is None:
         return vehicle
-    ct = cli.nonnegative("--tyre-damping-n-s-per-m", ct)
+    ct = options.scaled_option("--tyre-damping-n-s-per-m", "tyre_damping_n_s_per_m",
+                               cli.nonnegative("--tyre-damping-n-s-per-m", ct))
     return replace(vehicle, front=replace(vehicle.front, tyre_damping_n_s_per_m=ct),
                    rear=replace(vehicle.rear, tyre_damping_n_s_per_m=ct))
 
@@ -188,7 +189,9 @@ def bump_scenario_from_args(args: argparse.Namespace, vehicle: WholeCar):
 
     def given(option: str, attr: str, default: float) -> float:
         value = getattr(args, attr, None)
-        return default if value is None else cli.positive(option, value)
+        key = "bump_speed_kmh" if attr == "speed_kmh" else attr
+        return default if value is None else options.scaled_option(
+            option, key, cli.positive(option, value))
 
     road = TwoTrackBump(height_m=given("--bump-height-m", "bump_height_m", defaults.bump_height_m),
                         length_m=given("--bump-length-m", "bump_length_m", defaults.bump_length_m),
@@ -211,7 +214,8 @@ def random_scenario_from_args(args: argparse.Namespace, vehicle: WholeCar):
     defaults = car.scenario
     speed_kmh = getattr(args, "speed_kmh", None)
     speed = kmh_to_m_per_s(defaults.random_speed_kmh if speed_kmh is None
-                           else cli.positive("--speed-kmh", speed_kmh))
+                           else options.scaled_option("--speed-kmh", "random_speed_kmh",
+                                                      cli.positive("--speed-kmh", speed_kmh)))
     road = getattr(args, "road", None) or defaults.random_road_class
     if road.strip().upper() not in ("B", "C", "D"):
         raise InputError(f"--road: unknown road class {road!r}; valid classes: B, C, D")
