@@ -112,24 +112,30 @@ def _target(path: str | os.PathLike) -> Path:
 def write_bytes(path: str | os.PathLike, data: bytes) -> Path:
     """Write `data` to `path` atomically (temporary file in the same folder, then rename);
     returns the path written. Raises WriteError with one line on any OS error (disk full,
-    folder gone); no temporary file is left behind."""
+    folder gone); no temporary file is left behind. An interrupt (SIGINT, SIGTERM, SIGHUP)
+    during the write is held until the file is whole or removed (one landing inside mkstemp,
+    after the file exists and before its name is known, left it behind), then raised."""
     target = _target(path)
     tmp = None
-    try:
-        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it private; outputs are for sharing
-        os.replace(tmp, target)
-    except OSError as exc:
-        raise WriteError(f"could not write {os.fspath(path)!r}: "
-                         f"{exc.strerror or exc}") from None
-    finally:
-        if tmp is not None and os.path.lexists(tmp):
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
+    with deferred_sigint() as held:
+        try:
+            fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.",
+                                       suffix=".tmp")
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it private; outputs are shared
+            os.replace(tmp, target)
+        except OSError as exc:
+            raise WriteError(f"could not write {os.fspath(path)!r}: "
+                             f"{exc.strerror or exc}") from None
+        finally:
+            if tmp is not None and os.path.lexists(tmp):
+                with contextlib.suppress(OSError):
+                    os.unlink(tmp)
+    if held.count:
+        raise KeyboardInterrupt
     return Path(path)
 
 
