@@ -41,7 +41,8 @@ def run(args: argparse.Namespace) -> int:
     gamma2 = gamma2_from("--gamma2", args.gamma2)
     vehicle = options.vehicle_from_args(args)
     if args.actuator_force_limit_n is not None:
-        limit = cli.positive("--actuator-force-limit-n", args.actuator_force_limit_n)
+        limit = options.scaled_option("--actuator-force-limit-n", "force_limit_n", cli.positive(
+            "--actuator-force-limit-n", args.actuator_force_limit_n))
     elif vehicle.actuator.force_limit_n is not None:
         limit = vehicle.actuator.force_limit_n
     else:
