@@ -24,7 +24,8 @@ computed from it, without LMIs:
     for roots that touch the axis without crossing. Then tau = (-arg z + 2 pi k)/omega.
 - `delay_margin_s`: the first crossing delay (the rank-one path is the polynomial alone,
   ~0.2 ms, for the pre-screen of designer.lmi).
-- `crossing_delays`: every crossing delay in (0, max_delay_s] with its frequency.
+- `crossing_delays`: every crossing delay in (0, max_delay_s] with its frequency (at most
+  MAX_CROSSINGS of them: more is a ParameterError, counted before any is listed).
   `stability_intervals`: the delay intervals in [0, max_delay_s] on which the system is
   asymptotically stable, each interval between consecutive crossing delays decided by the
   spectral abscissa at its midpoint (so a root that touches the axis and goes back splits an
