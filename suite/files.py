@@ -170,6 +170,19 @@ def _probe_writable(option: str, folder: Path) -> None:
                          f"({exc.strerror or exc})") from None
 
 
+@contextlib.contextmanager
+def _path_errors(option: str, given: Path) -> Iterator[None]:
+    """A path the system cannot even look at (a name over the length limit, a NUL byte) is
+    one line naming the option, like every other refusal."""
+    try:
+        yield
+    except InputError:
+        raise
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{option}: cannot use {_short(given)!r}: "
+                         f"{getattr(exc, 'strerror', None) or exc}") from None
+
+
 def check_output_file(option: str, path: str | os.PathLike) -> Path:
     """Refuse an output file path that cannot be written: its folder missing, not a folder or
     not writable; the path itself a folder, a device, a FIFO or a socket; a name the system
@@ -177,7 +190,7 @@ def check_output_file(option: str, path: str | os.PathLike) -> Path:
     given = Path(path)
     if os.fspath(path) == "":
         raise InputError(f"{option}: the path is empty")
-    try:
+    with _path_errors(option, given):
         target = _target(given)
         if target.exists():
             mode = os.stat(target).st_mode
@@ -192,11 +205,6 @@ def check_output_file(option: str, path: str | os.PathLike) -> Path:
                              f"exist")
         if not parent.is_dir():
             raise InputError(f"{option} {str(given)!r}: {str(given.parent)!r} is not a folder")
-    except InputError:
-        raise
-    except (OSError, ValueError) as exc:
-        raise InputError(f"{option}: cannot use {_short(given)!r}: "
-                         f"{getattr(exc, 'strerror', None) or exc}") from None
     _probe_writable(f"{option} {str(given)!r}", parent)
     return given
 
@@ -505,7 +513,7 @@ def check_output_folder(option: str, path: str | os.PathLike, *, command: str,
     given = Path(path)
     if os.fspath(path) == "":
         raise InputError(f"{option}: the path is empty")
-    try:
+    with _path_errors(option, given):
         target = _target(given)
         cwd = Path(os.path.realpath(os.getcwd()))
         if cwd.is_relative_to(target):
@@ -526,11 +534,6 @@ def check_output_folder(option: str, path: str | os.PathLike, *, command: str,
             ancestor = ancestor.parent
         if not ancestor.is_dir():
             raise InputError(f"{option}: {str(ancestor)!r} is not a folder")
-    except InputError:
-        raise
-    except (OSError, ValueError) as exc:
-        raise InputError(f"{option}: cannot use {_short(given)!r}: "
-                         f"{getattr(exc, 'strerror', None) or exc}") from None
     _probe_writable(option, ancestor)
     if target in _CLAIMS:
         raise InputError(f"{option} {str(given)!r}: this run already writes this folder")

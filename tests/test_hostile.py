@@ -12,14 +12,13 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_run import BIN, one_line_error, run
 
-from designer.cli import main as designer_main
 from suite import files
 from suite.errors import (
     EXIT_BAD_INPUT,
@@ -30,27 +29,9 @@ from suite.errors import (
     InputError,
     WriteError,
 )
-from validate.cli import main as validate_main
 
-BIN = Path(sys.executable).parent
-MAINS = {"validate": validate_main, "designer": designer_main}
 PAPER_STATE = json.loads((Path(__file__).resolve().parents[1] / "designer" / "data"
                           / "paper_state_feedback.json").read_text())
-
-
-def run(prog, argv, capsys):
-    code = MAINS[prog](argv)
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def one_line_error(code, err, *needles):
-    assert code == EXIT_BAD_INPUT, (code, err)
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err  # one line, and no progress: nothing ran
-    for needle in needles:
-        assert needle in lines[0], (needle, lines[0])
-    return lines[0]
 
 
 def _mount(target: Path, options: str) -> bool:

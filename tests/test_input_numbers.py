@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_run import refused
 
 from designer import exact
 from designer.cli import main as designer_main
@@ -23,26 +24,12 @@ from designer.vehicle import (
 )
 from designer.whole_car import load_whole_car, whole_car_preset_names
 from suite import files
-from suite.errors import EXIT_BAD_INPUT, InputError
-from validate.cli import main as validate_main
+from suite.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[1]
 PRESETS = ROOT / "designer" / "data" / "vehicles"
 PAPER_STATE = ROOT / "designer" / "data" / "paper_state_feedback.json"
-MAINS = {"validate": validate_main, "designer": designer_main}
 BIG = "1" + "0" * 400  # a 401-digit integer: valid JSON and TOML, beyond any float
-
-
-def refused(prog, argv, capsys, *needles):
-    """Run the command; it must end in exit 2 with one line on stderr holding `needles`."""
-    code = MAINS[prog](argv)
-    out, err = capsys.readouterr()
-    assert code == EXIT_BAD_INPUT, (code, err[-2000:])
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err  # one line, and no progress: nothing ran
-    for needle in needles:
-        assert needle in lines[0], (needle, lines[0])
-    return lines[0]
 
 
 def vehicle_file(tmp_path, name="v.toml", preset="paper-table-1", **values):

@@ -21,15 +21,12 @@ import sys
 from pathlib import Path
 
 import pytest
+from cli_run import BIN, one_line_error, run
 
-from designer.cli import main as designer_main
 from suite import files
 from suite.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_WRITE_FAILED, InputError, WriteError
-from validate.cli import main as validate_main
 
 ROOT = Path(__file__).resolve().parents[1]
-BIN = Path(sys.executable).parent
-MAINS = {"validate": validate_main, "designer": designer_main}
 PAPER_STATE = json.loads((ROOT / "designer" / "data" / "paper_state_feedback.json").read_text())
 QUARTER_TOML = (ROOT / "designer" / "data" / "vehicles" / "paper-table-1.toml").read_text()
 HALF_TOML = (ROOT / "designer" / "data" / "vehicles" / "paper-half-car.toml").read_text()
@@ -38,21 +35,6 @@ SAFE = re.compile(r"[A-Za-z0-9._+@-]+(~[0-9a-f]{12})?\.rrd")
 FAST_BUMP = ["bump", "--mass", "256", "--timestep-s", "0.005"]
 FAST_COMPARE = ["compare", "--controllers", "skyhook", "--masses", "320", "--delays-ms", "0",
                 "--tests", "1"]
-
-
-def run(prog, argv, capsys):
-    code = MAINS[prog](argv)
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def one_line_error(code, err, *needles):
-    assert code == EXIT_BAD_INPUT, (code, err)
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    for needle in needles:
-        assert needle in lines[0], (needle, lines[0])
-    return lines[0]
 
 
 def tree(root: Path) -> dict[str, bytes | None]:
