@@ -1,7 +1,8 @@
 """Online sprung-mass estimation in the closed loop (validate.sim.estimation, validate.sim.loop):
 RLS with forgetting on the band-passed sprung-mass equation converges on the paper's random
-road and tracks a +20 % load, the control law follows the estimate, both models and the
-batch agree, and bad settings are refused."""
+road and tracks a +20 % load, a load step during the paper's bump is tracked (the restart on a
+static change), the control law follows the estimate, both models and the batch agree, and bad
+settings are refused."""
 
 import numpy as np
 import pytest
@@ -274,3 +275,101 @@ def test_random_roads_with_an_estimator_run_beside_the_mass_known():
         # Estimating costs a little against the known mass and less than a stale schedule.
         assert 0 < changes["true mass known"]["sprung_accel_m_per_s2"] < 0.01
         assert changes["schedule left at 320 kg"]["sprung_accel_m_per_s2"] < 0
+
+
+# The paper's bump (0.1 m, 10 m, 45 km/h; 3 s hold every peak), here at 1e-3 s: a load step
+# while the bump excites the car must be tracked to within 2 % before the run ends (issue 17).
+BUMP_DURATION_S = 3.0
+
+
+@pytest.mark.parametrize("event_s", [0.4, 0.6])
+@pytest.mark.parametrize("start_kg, change_kg", [(300.0, 40.0), (340.0, -40.0)])
+def test_a_load_step_during_the_bump_is_tracked_on_both_models(event_s, start_kg, change_kg):
+    """Before the restart on a static change the estimate ended at 298.5 kg for 300 + 40 kg at
+    0.4 s (state feedback): the new load's sag is a step in the force equation that the
+    band-pass turned into a transient correlated with the car's own sag."""
+    road = sample(Bump(), duration_s=BUMP_DURATION_S, timestep_s=DT_S)
+    event = LoadEvent.step(event_s, change_kg)
+    controllers = [Controller("state", paper_gains("state")),
+                   Controller("output", paper_gains("output"))]
+    car = PAPER_CAR.with_sprung_mass(start_kg)
+    true_kg = start_kg + change_kg
+    estimates = {}
+    for name, run, plant in (("linear", rollout_linear_batch, car),
+                             ("mujoco", rollout_mujoco_batch, build_model(car, timestep_s=DT_S))):
+        law = ControlLaw(controllers, [start_kg] * 2, timestep_s=DT_S)
+        bt = run([plant] * 2, law, [road] * 2, delay_steps=0, mass_estimator=RLSMassEstimator(),
+                 load_events=(event,))
+        assert bt.diverged == (None, None)
+        for i in range(2):
+            record = bt.loop.record(i)
+            after = estimation_summary(record, bt.time_s).segments[-1]
+            assert after.true_mass_kg == true_kg and after.start_s == pytest.approx(event_s)
+            # within 2 % from some time on until the end (and long before it)
+            assert after.converged_after_s is not None, (name, i, after)
+            assert after.converged_after_s < 0.5, (name, i, after)
+            assert abs(after.final_error_fraction) < ESTIMATE_BAND_FRACTION
+        estimates[name] = bt.loop.estimate_kg
+    assert np.max(np.abs(estimates["mujoco"] - estimates["linear"])) < ESTIMATE_AGREEMENT_KG
+
+
+# Random-road figures measured before the restart on a static change existed (commit aa4caa4,
+# these cases run closed loop with that estimator, state feedback, both models alike): from
+# 320 kg to within 2 % of (256, 384) kg after (0.065, 0.087) s on seed 0 and (0.083, 0.089) s on
+# seed 1, final errors (6.76e-6, 1.03e-5) and (8.43e-6, 1.29e-5); a +20 % step at 3 s back
+# within 2 % after 2.631 s (seed 0) / 2.180 s (seed 2), the estimate first falling to 290.0 /
+# 279.8 kg, final errors 1.31e-3 / 9.53e-4. Those are the bounds here.
+BEFORE_CONVERGENCE_S = {0: (0.065, 0.087), 1: (0.083, 0.089)}
+BEFORE_FINAL_ERROR = {0: (6.76e-6, 1.03e-5), 1: (8.43e-6, 1.29e-5)}
+BEFORE_STEP = {0: (2.631, 290.0, 1.31e-3), 2: (2.180, 279.8, 9.53e-4)}
+# the before figures are rounded to the digits above
+ROUNDING_S, ROUNDING_REL = 1e-3, 1e-2
+
+
+def test_random_road_figures_are_no_worse_than_before_the_restart():
+    masses = (256.0, 384.0, 256.0, 384.0)
+    out = _batch(masses, [_road(0, 3.0), _road(0, 3.0), _road(1, 3.0), _road(1, 3.0)])
+    for bt in out.values():
+        for i in range(4):
+            summary = estimation_summary(bt.loop.record(i), bt.time_s)
+            seed, j = i // 2, i % 2
+            assert summary.convergence_time_s <= BEFORE_CONVERGENCE_S[seed][j] + ROUNDING_S / 2
+            assert abs(summary.final_error_fraction) <= BEFORE_FINAL_ERROR[seed][j] * (1 + ROUNDING_REL)
+    out = _batch((320.0, 320.0), [_road(0, 8.0), _road(2, 8.0)],
+                 load_events=(LoadEvent.step(3.0, 64.0),))
+    for bt in out.values():
+        for i, seed in enumerate((0, 2)):
+            record = bt.loop.record(i)
+            after = estimation_summary(record, bt.time_s).segments[-1]
+            tracking_s, lowest_kg, final = BEFORE_STEP[seed]
+            assert after.converged_after_s < tracking_s, after
+            assert after.max_error_after_convergence_fraction <= ESTIMATE_BAND_FRACTION
+            assert record.estimate_kg[3000:].min() >= lowest_kg
+            assert abs(after.final_error_fraction) <= final
+
+
+@pytest.mark.parametrize("change_kg, restarts", [(40.0, 1), (-40.0, 1), (2.0, 0)])
+def test_a_static_change_above_the_threshold_restarts_the_filters(change_kg, restarts):
+    """Synthetic data of a load change with the sensor's zero kept: y = m a + g (m - m0). A
+    change above load_change_threshold_kg (3 kg) restarts once and is then recovered exactly;
+    a smaller one never restarts (single and vectorised trackers alike)."""
+    from designer.parameters import GRAVITY_M_PER_S2
+
+    m0, k, c, dt = 300.0, 18e3, 1e3, 1e-3
+    t = np.arange(0, 5.0, dt)
+    m = np.where(t < 2.0, m0, m0 + change_kg)
+    x1 = 0.01 * np.sin(2 * np.pi * 1.3 * t) + 0.004 * np.sin(2 * np.pi * 7.1 * t + 1.0)
+    rate = np.gradient(x1, dt)
+    u = 200.0 * np.sin(2 * np.pi * 2.7 * t)
+    accel = (-(k * x1 + c * rate) + u) / m
+    sensor = x1 - GRAVITY_M_PER_S2 * (m - m0) / k  # the equilibrium moved, the zero did not
+    for nsim in (1, 2):
+        tracker = RLSMassEstimator().start(
+            nsim=nsim, period_s=dt, suspension_stiffness_n_per_m=k,
+            suspension_damping_n_s_per_m=c, initial_mass_kg=np.full(nsim, 320.0))
+        for i in range(t.size):
+            tracker.update(np.full(nsim, sensor[i]), np.full(nsim, rate[i]),
+                           np.full(nsim, accel[i]), np.full(nsim, u[i]))
+        assert tracker.restarts.tolist() == [restarts] * nsim
+        if restarts:
+            assert tracker.estimate_kg[0] == pytest.approx(m0 + change_kg, rel=SYNTHETIC_RECOVERY_REL)

@@ -34,20 +34,39 @@ damping are known and the actuator force is measured, which fixes the mass's sca
     0.5-15 Hz, at the estimator's rate): a linear filter keeps the regression exact
     (BP(y) = m_s BP(phi) for a constant m_s) and removes static sag, the sensor's zero, the
     accelerometer's gravity reading, and a load's step in the deflection's static part (two
-    zeros at 0 Hz: a constant and a ramp both decay out);
+    zeros at 0 Hz: a constant and a ramp both decay out, but not a step's transient:
+    see the restart below);
   - the update runs only while the filtered acceleration carries energy: its mean square over
     `gate_window_s` (an exponential average) above `excitation_threshold_m_per_s2` squared; on a
     smooth road theta and P are frozen, so P cannot wind up;
   - forgetting lambda = exp(-T / memory_s) per update of period T (0.999 at 1 kHz, 0.9999 at
     10 kHz for the default 1 s memory): the mass is piecewise constant, so the memory is long
-    against the estimator's period, and a change is followed within a few memories.
-Measured (state feedback, class C at 72 km/h, 1 kHz, tests/test_mass_estimation.py): from the
-middle of the range to within 2 % of 256 or 384 kg in at most 0.12 s of road; a +20 % step
-(320 -> 384 kg) is back within 2 % after 2.1-2.7 s (4.7-5.4 s with a 2 s memory). Right after
-a step the estimate first moves the wrong way (by up to 30 % for 0.1-0.5 s): the deflection
-sensor's zero stays where it was, so the load's change of static sag is a step of dm g in y,
-and the band-pass passes its transient (its two zeros at 0 Hz remove only the step's steady
-part). The scheduling mass is clipped to the design range meanwhile.
+    against the estimator's period;
+  - a restart on a static change (in the spirit of Fathy et al.'s supervisory data extraction:
+    use only data the model explains). The deflection sensor's zero stays where it was when the
+    load changes, so with the mass constant the static residual r = y - theta z_s'' is a
+    constant: 0 from the start, dm g after a load change of dm (the new load's sag). Through
+    the band-pass that step becomes a transient which the car's own sag (an acceleration of
+    -dm g / m at the instant) correlates with: the estimate was dragged back toward the old
+    mass and, once the excitation died, frozen there (300 + 40 kg at 0.4 s into the bump ended
+    at 298.5 kg). So r is averaged over `load_detector_window_s` (exponentially, default
+    0.02 s), and when it leaves its reference by more than `load_change_threshold_kg` g (default
+    3 kg) the band-pass starts again in the steady state of that sample and P goes back to its
+    initial value; theta carries on from where it is. After the restart the regression is
+    exact for the new mass (the step's constant is the filters' new steady state), so the
+    estimate converges as fast as at the start of a run. For `restart_holdoff_s` (default
+    0.25 s) after a restart, and at the start of the run, the detector waits, then takes the
+    settled average as its reference: a load change inside that window is not detected and
+    leaves the estimate biased as before. A smaller change than the threshold is not detected
+    either (its bias scales with it: about 12 % of the change in the worst case measured).
+Measured (tests/test_mass_estimation.py): state feedback, class C at 72 km/h, 1 kHz: from the
+middle of the range to within 2 % of 256 or 384 kg in at most 0.12 s of road (no restart
+happens at a constant mass: the figures are those without the detector); a +20 % step
+(320 -> 384 kg) is back within 2 % after 0.06 s (before the restart existed: 2.1-2.7 s, the
+estimate first moving the wrong way by up to 30 %). On the paper's bump (1e-4 s, both models,
+both published gains) a step of +40 kg (300 kg) or -40 kg (340 kg) at 0.4 or 0.6 s is within
+2 % after at most 0.11 s and ends within 0.003 % (before: -12.2 %, +17.3 %, +2.0 %, -4.0 %
+with state feedback). The scheduling mass is clipped to the design range meanwhile.
 What estimation costs against a known mass (published gains, MuJoCo): with the mass constant,
 the bump's peaks move by at most +0.0065 % (256-384 kg, 0 and 50 ms, 1e-4 s) and the random
 road's RMS and peaks by nothing in the fourth digit (the estimate has converged within the
@@ -75,7 +94,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from scipy.signal import butter, sosfilt_zi
 
-from designer.parameters import PAPER_MASS_RANGE, MassRange
+from designer.parameters import GRAVITY_M_PER_S2, PAPER_MASS_RANGE, MassRange
 from validate.errors import ScenarioError
 from validate.sim.defaults import ESTIMATOR_NAMES
 
@@ -145,7 +164,8 @@ class RLSMassEstimator:
     sample's worth at the default of 1); initial_mass_kg: the first estimate (None: the middle
     of the controller's design range, or of fallback_range for the passive suspension);
     control_period_s: the period it runs at (None: every step); min_mass_kg / max_mass_kg:
-    the estimate's physical clip.
+    the estimate's physical clip; load_change_threshold_kg, load_detector_window_s,
+    restart_holdoff_s: the restart on a static change (module docstring).
     """
 
     band_hz: tuple[float, float] = (0.5, 15.0)
@@ -158,6 +178,9 @@ class RLSMassEstimator:
     min_mass_kg: float = ESTIMATE_FLOOR_KG
     max_mass_kg: float = ESTIMATE_CEILING_KG
     fallback_range: MassRange = PAPER_MASS_RANGE
+    load_change_threshold_kg: float = 3.0
+    load_detector_window_s: float = 0.02
+    restart_holdoff_s: float = 0.25
     name: str = "rls"
 
     def __post_init__(self) -> None:
@@ -167,7 +190,8 @@ class RLSMassEstimator:
                                 f"got {self.band_hz!r}")
         object.__setattr__(self, "band_hz", (lo, hi))
         for name in ("memory_s", "gate_window_s", "initial_covariance_kg2_s4_per_m2",
-                     "min_mass_kg", "max_mass_kg"):
+                     "min_mass_kg", "max_mass_kg", "load_change_threshold_kg",
+                     "load_detector_window_s", "restart_holdoff_s"):
             _positive(name, getattr(self, name))
         if not (isinstance(self.excitation_threshold_m_per_s2, Real)
                 and math.isfinite(self.excitation_threshold_m_per_s2)
@@ -211,7 +235,8 @@ class RLSMassEstimator:
         """One line for tables."""
         return (f"RLS mass estimator ({self.band_hz[0]:g}-{self.band_hz[1]:g} Hz band-pass, "
                 f"{self.memory_s:g} s memory, gate {self.excitation_threshold_m_per_s2:g} m/s^2 "
-                f"RMS over {self.gate_window_s:g} s)")
+                f"RMS over {self.gate_window_s:g} s, restarted on a static change above "
+                f"{self.load_change_threshold_kg:g} kg)")
 
     def to_json_dict(self) -> dict:
         """Its settings, in the JSON convention."""
@@ -222,6 +247,9 @@ class RLSMassEstimator:
                 "initial_covariance_kg2_s4_per_m2": self.initial_covariance_kg2_s4_per_m2,
                 "initial_mass_kg": self.initial_mass_kg, "control_period_s": self.control_period_s,
                 "min_mass_kg": self.min_mass_kg, "max_mass_kg": self.max_mass_kg,
+                "load_change_threshold_kg": self.load_change_threshold_kg,
+                "load_detector_window_s": self.load_detector_window_s,
+                "restart_holdoff_s": self.restart_holdoff_s,
                 "fallback_range_kg": [self.fallback_range.min_kg, self.fallback_range.max_kg]}
 
 
@@ -246,6 +274,11 @@ class RLSTracker:
         self._gate_alpha = min(1.0, period_s / spec.gate_window_s)
         self._threshold_ms = spec.excitation_threshold_m_per_s2 ** 2
         self._lo, self._hi = spec.min_mass_kg, spec.max_mass_kg
+        self._P0 = float(spec.initial_covariance_kg2_s4_per_m2)
+        self._det_alpha = min(1.0, period_s / spec.load_detector_window_s)
+        self._det_threshold_n = GRAVITY_M_PER_S2 * spec.load_change_threshold_kg
+        self._holdoff = max(1, math.ceil(spec.restart_holdoff_s / period_s - 1e-9))
+        self.restarts = np.zeros(nsim, dtype=np.int64)
         theta = np.clip(np.array(initial_mass_kg, dtype=float), self._lo, self._hi)
         P0 = spec.initial_covariance_kg2_s4_per_m2
         if self._scalar:
@@ -253,11 +286,16 @@ class RLSTracker:
             self._zs = [[[0.0, 0.0], [0.0, 0.0]] for _ in self._sos]
             self._s = [float(theta[0]), float(P0), 0.0]
             self._k1, self._c1 = float(self._ks[0]), float(self._cs[0])
+            # the detector: the static residual's average, its reference, the hold-off left
+            self._d = [0.0, 0.0, self._holdoff]
         else:
             self._z = np.zeros((len(self._sos), 2, 2, nsim))  # section, delay, channel, sim
             self._theta, self._P = theta, np.full(nsim, float(P0))
             self._gate_ms = np.zeros(nsim)
             self._buffer = np.empty((2, nsim))
+            self._det_mean = np.zeros(nsim)
+            self._det_ref = np.zeros(nsim)
+            self._det_wait = np.full(nsim, self._holdoff, dtype=np.int64)
         self._estimate = theta
         self._updating = np.zeros(nsim, dtype=bool)
 
@@ -283,11 +321,24 @@ class RLSTracker:
         v = self._buffer
         v[0] = -(self._ks * deflection_m + self._cs * deflection_rate_m_per_s) + actuator_force_n
         v[1] = sprung_accel_m_per_s2
+        self._det_mean += self._det_alpha * (v[0] - self._theta * v[1] - self._det_mean)
+        waiting = self._det_wait > 0
+        self._det_wait[waiting] -= 1
+        settled = waiting & (self._det_wait == 0)
+        self._det_ref[settled] = self._det_mean[settled]
+        restart = ~waiting & (np.abs(self._det_mean - self._det_ref) > self._det_threshold_n)
         if not self._started:
             self._started = True
             if v.any():  # steady state of the first sample; zero stays the zero state
                 for s, (zi0, zi1) in enumerate(self._zi):
                     self._z[s, 0], self._z[s, 1] = zi0 * v, zi1 * v
+        elif restart.any():  # the filters start again in the steady state of this sample
+            self._det_wait[restart] = self._holdoff
+            self._P = np.where(restart, self._P0, self._P)
+            self.restarts += restart
+            for s, (zi0, zi1) in enumerate(self._zi):
+                self._z[s, 0][:, restart] = zi0 * v[:, restart]
+                self._z[s, 1][:, restart] = zi1 * v[:, restart]
         for s, (b0, b1, b2, _a0, a1, a2) in enumerate(self._sos):
             z = self._z[s]
             out = b0 * v + z[0]
@@ -311,7 +362,18 @@ class RLSTracker:
     def _update_one(self, deflection: float, rate: float, accel: float, force: float) -> None:
         y = -(self._k1 * deflection + self._c1 * rate) + force
         phi = accel
-        if not self._started:
+        s, d = self._s, self._d
+        d[0] += self._det_alpha * (y - s[0] * phi - d[0])
+        restart = False
+        if d[2] > 0:
+            d[2] -= 1
+            if d[2] == 0:
+                d[1] = d[0]
+        elif abs(d[0] - d[1]) > self._det_threshold_n:
+            restart, d[2] = True, self._holdoff
+            s[1] = self._P0
+            self.restarts[0] += 1
+        if not self._started or restart:
             self._started = True
             if y or phi:  # steady state of the first sample; zero stays the zero state
                 for (zi0, zi1), z in zip(self._zi, self._zs, strict=True):
@@ -322,7 +384,6 @@ class RLSTracker:
             z0[0], z0[1] = b1 * y - a1 * out_y + z1[0], b1 * phi - a1 * out_p + z1[1]
             z1[0], z1[1] = b2 * y - a2 * out_y, b2 * phi - a2 * out_p
             y, phi = out_y, out_p
-        s = self._s
         s[2] += self._gate_alpha * (phi * phi - s[2])
         on = s[2] > self._threshold_ms
         self._updating = np.array([on])
