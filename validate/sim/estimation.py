@@ -59,6 +59,9 @@ damping are known and the actuator force is measured, which fixes the mass's sca
     settled average as its reference: a load change inside that window is not detected and
     leaves the estimate biased as before. A smaller change than the threshold is not detected
     either (its bias scales with it: about 12 % of the change in the worst case measured).
+    r uses the acceleration as given: the loop gives z_s'' itself; an accelerometer offset b
+    (its gravity reading, say) adds -theta b to r, so a later move of theta by more than the
+    threshold times g / b restarts the filters too (harmless: the estimate carries on).
 Measured (tests/test_mass_estimation.py): state feedback, class C at 72 km/h, 1 kHz: from the
 middle of the range to within 2 % of 256 or 384 kg in at most 0.12 s of road (no restart
 happens at a constant mass: the figures are those without the detector); a +20 % step
@@ -73,7 +76,7 @@ road's RMS and peaks by nothing in the fourth digit (the estimate has converged 
 first 0.09 s); with +64 kg boarding at the start of the bump, the peak sprung acceleration is
 0.29 % (state) / 0.57 % (output) above that of gains switched at the instant (a stale 320 kg
 schedule: 2.4 % / 4.8 %), and +64 kg one second into the random road's window raises the RMS by
-0.09 % / 0.19 %.
+0.003 % / 0.002 % (2 roads; 0.10 % / 0.21 % before the restart on a static change).
 The filters start in the steady state of the first sample (as if the sensors had been
 reading it for a long time: an offset present from the start causes no transient; at rest,
 zero deviations, this is the zero state). The estimate is clipped to [min_mass_kg,
