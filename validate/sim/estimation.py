@@ -56,9 +56,13 @@ damping are known and the actuator force is measured, which fixes the mass's sca
     exact for the new mass (the step's constant is the filters' new steady state), so the
     estimate converges as fast as at the start of a run. For `restart_holdoff_s` (default
     0.25 s) after a restart, and at the start of the run, the detector waits, then takes the
-    settled average as its reference: a load change inside that window is not detected and
-    leaves the estimate biased as before. A smaller change than the threshold is not detected
-    either (its bias scales with it: about 12 % of the change in the worst case measured).
+    settled average as its reference: a load change inside that window is not detected at once
+    (it is later if the estimate then moves by more than the threshold: +40 kg 0.1 s into the
+    bump ends within 0.04 %; otherwise the estimate stays biased as before). A change smaller
+    than the threshold is not detected (its bias scales with it: about 12 % of the change in
+    the worst case measured; 2.5 kg at 0.4 s into the bump ends within 0.01 %). Measured on
+    the bump (1e-3 s, state feedback, 300 + 40 kg): a 0.3 s ramp from 0.4 s ends within
+    0.02 %, a step at 1.5 s (the car ringing down) within 0.04 %.
     r uses the acceleration as given: the loop gives z_s'' itself; an accelerometer offset b
     (its gravity reading, say) adds -theta b to r, so a later move of theta by more than the
     threshold times g / b restarts the filters too (harmless: the estimate carries on).
