@@ -252,14 +252,15 @@ def test_a_broken_or_closed_stdout_loses_no_file_and_prints_no_traceback(tmp_pat
 
 BOUNDED = [
     (["bump", "--mass", "256", "--timestep-s", "1e-9"], "over the cap of 1e+06"),
-    (["bump", "--mass", "256", "--speed-kmh", "1e-6"], "over the cap of 1e+06"),
-    (["bump", "--mass", "256", "--bump-length-m", "1e9"], "over the cap of 1e+06"),
+    (["bump", "--mass", "256", "--speed-kmh", "0.001"], "over the cap of 1e+06"),
+    (["bump", "--mass", "256", "--bump-length-m", "1e4"], "over the cap of 1e+06"),
     (["bump", "--mass", "256", "--bump-length-m", "0.001", "--speed-kmh", "100"],
      "needs at least 20"),
     (["random", "--mass", "256", "--tests", "1000000000"], "--tests must be in [1, 100000]"),
     (["random", "--mass", "256", "--tests", "100000"], "over the cap of 3e+08"),
-    (["random", "--mass", "256", "--speed-kmh", "1e-6"], "over the cap of 1e+06"),
-    (["random", "--mass", "256", "--speed-kmh", "1e9"], "needs at least 20"),
+    (["random", "--mass", "256", "--speed-kmh", "0.001"], "over the cap of 1e+06"),
+    # (a window under 20 steps needs a speed beyond the scale bounds, which refuse it first)
+    (["random", "--mass", "256", "--speed-kmh", "1e9"], "--speed-kmh 1e+09 km/h is outside"),
     (["random", "--mass", "256", "--timestep-s", "1e-8"], "over the cap of 1e+06"),
     (["report", "--random-timestep-s", "1e-8"], "over the cap of 1e+06"),
 ]
