@@ -155,11 +155,14 @@ def _disposition(_):
 
 
 def test_pool_workers_ignore_the_interrupts_and_are_ended_at_once_on_request():
+    # Children of this process from earlier tests (a forkserver, a resource tracker) are not
+    # the pool's: only the new ones count.
+    before = set(children(os.getpid()))
     pool = cluster.process_pool(2)
     try:
         results = list(pool.map(_disposition, range(8)))
         assert all(all(ignored) for _, ignored in results)
-        pids = sorted({pid for pid, _ in results} | set(children(os.getpid())))
+        pids = sorted({pid for pid, _ in results} | (set(children(os.getpid())) - before))
         assert pids and all(running(p) for p in pids)
         slow = pool.submit(time.sleep, 30)  # a task still running when the pool is closed
         time.sleep(0.2)
@@ -169,7 +172,7 @@ def test_pool_workers_ignore_the_interrupts_and_are_ended_at_once_on_request():
         assert wait_gone(pids, 5.0) == []
         assert slow.done() and (slow.cancelled() or slow.exception() is not None)
     finally:
-        kill_all(children(os.getpid()))
+        kill_all(set(children(os.getpid())) - before)
 
 
 @pytest.mark.parametrize("context", ["fork", "spawn", "forkserver"])
