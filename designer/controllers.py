@@ -26,6 +26,7 @@ controller (and `save_controller` writes it).
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import hashlib
 import importlib.util
@@ -46,7 +47,7 @@ from designer.gains import Gains, gains_from_dict, vehicle_note
 from designer.model import vertex_weights
 from designer.parameters import N_STATES
 from suite import files
-from suite.errors import ControllerError, InputError
+from suite.errors import EXIT_CONTROLLER_FAILED, ControllerError, InputError
 
 KINDS = ("static", "lti", "python")  # "python" only to refuse it by name
 
@@ -218,7 +219,8 @@ def _load_module(path: Path, *, where: str):
     module = importlib.util.module_from_spec(loader)
     sys.modules[module_name] = module  # as importlib's recipe does (dataclasses look it up)
     try:
-        _within_budget(loader.loader.exec_module, (module,), PYTHON_LOAD_BUDGET_S)
+        _within_budget(loader.loader.exec_module, (module,), PYTHON_LOAD_BUDGET_S,
+                       f"{where}: running the file")
     except KeyboardInterrupt:
         raise
     except _Overran:
@@ -280,7 +282,7 @@ MAX_PYTHON_FILE_BYTES = 1 << 20
 
 def _construct(cls: type, where: str) -> Any:
     try:
-        return _within_budget(cls, (), PYTHON_LOAD_BUDGET_S)
+        return _within_budget(cls, (), PYTHON_LOAD_BUDGET_S, f"{where}: {cls.__name__}()")
     except KeyboardInterrupt:
         raise
     except _Overran:
@@ -365,23 +367,45 @@ class _Overran(BaseException):
     in the user's code does not swallow it)."""
 
 
+class _OsExitCalled(BaseException):
+    """os._exit called by a Python controller: turned into an exception while the suite calls
+    it (os._exit would end the command at once with the controller's code, say 0)."""
+
+    def __str__(self) -> str:
+        return f"os._exit({self.args[0]!r})"
+
+
+def _refuse_os_exit(code: int = 0) -> None:
+    raise _OsExitCalled(code)
+
+
+_REAL_OS_EXIT = os._exit
+
+
 class _Watchdog:
     """Stops a call in the main thread that runs past its deadline: a daemon thread polls the
-    deadline and sends SIGALRM to the main thread, whose handler raises _Overran into the call.
-    A step costs two attribute writes (a timer set and cleared per step cost 17-60 us here,
-    ten times a Python controller's step). Started on first use in each process; the
-    handler passes a SIGALRM that is not its own to the handler it replaced."""
+    deadline and sends SIGALRM to the main thread (again every poll while it is late), whose
+    handler raises _Overran into the call. A call that still has not returned HARD_STOP_S
+    after its deadline (it swallows the exception, or sits in one long C call) ends the
+    process with exit 4 and one line on stderr: a hang is never the outcome. A step costs two
+    attribute writes (a timer set and cleared per step cost 17-60 us here, ten times a Python
+    controller's step). Started on first use in each process; the handler passes a SIGALRM
+    that is not its own to the handler it replaced."""
 
     POLL_S = 0.02
+    HARD_STOP_S = 5.0
 
     def __init__(self) -> None:
         self.deadline: float | None = None
+        self.what = ""
+        self.budget_s = 0.0
         self._pid: int | None = None
         self._previous: Any = None
 
-    def arm(self, seconds: float) -> None:
+    def arm(self, seconds: float, what: str) -> None:
         if self._pid != os.getpid():  # first use, or a forked child (threads do not fork)
             self._start()
+        self.what, self.budget_s = what, seconds
         self.deadline = time.monotonic() + seconds
 
     def disarm(self) -> None:
@@ -396,7 +420,6 @@ class _Watchdog:
     def _on_alarm(self, signum, frame) -> None:
         deadline = self.deadline
         if deadline is not None and time.monotonic() >= deadline:
-            self.deadline = None
             raise _Overran
         if callable(self._previous):
             self._previous(signum, frame)
@@ -405,24 +428,37 @@ class _Watchdog:
         while True:
             time.sleep(self.POLL_S)
             deadline = self.deadline
-            if deadline is not None and time.monotonic() >= deadline:
-                signal.pthread_kill(main_ident, signal.SIGALRM)
+            if deadline is None or time.monotonic() < deadline:
+                continue
+            if time.monotonic() >= deadline + self.HARD_STOP_S:
+                line = (f"error: {self.what} ran past its budget of {self.budget_s:g} s and did "
+                        f"not stop {self.HARD_STOP_S:g} s after it was interrupted: the process "
+                        f"was ended (exit {EXIT_CONTROLLER_FAILED})\n")
+                with contextlib.suppress(OSError):
+                    os.write(2, line.encode("utf-8", "replace"))
+                _REAL_OS_EXIT(EXIT_CONTROLLER_FAILED)
+            signal.pthread_kill(main_ident, signal.SIGALRM)
 
 
 _WATCHDOG = _Watchdog()
 
 
-def _within_budget(call: Any, args: tuple, seconds: float) -> Any:
+def _within_budget(call: Any, args: tuple, seconds: float, what: str) -> Any:
+    """call(*args), stopped past `seconds` (main thread; elsewhere found when it returns), with
+    os._exit turned into _OsExitCalled while it runs (main thread only: other threads of a
+    Dask worker may need the real one)."""
     if threading.current_thread() is not threading.main_thread():
         start = time.monotonic()
         value = call(*args)
         if time.monotonic() - start > seconds:
             raise _Overran
         return value
-    _WATCHDOG.arm(seconds)
+    _WATCHDOG.arm(seconds, what)
+    os._exit = _refuse_os_exit
     try:
         return call(*args)
     finally:
+        os._exit = _REAL_OS_EXIT
         _WATCHDOG.disarm()
 
 
@@ -431,7 +467,7 @@ def checked_call(call: Any, *args: Any, where: str, method: str,
     """`call(*args)` of a Python controller within its budget; ControllerError naming `where`
     and `method` if it raises, calls sys.exit or overruns (KeyboardInterrupt passes)."""
     try:
-        return _within_budget(call, args, budget_s)
+        return _within_budget(call, args, budget_s, f"{where}: {method}()")
     except _Overran:
         raise ControllerError(f"{where}: {method}() ran past its budget of {budget_s:g} s and "
                               f"was stopped") from None
@@ -439,6 +475,8 @@ def checked_call(call: Any, *args: Any, where: str, method: str,
         raise
     except SystemExit as exc:
         raise ControllerError(f"{where}: {method}() called sys.exit({exc.code!r})") from None
+    except _OsExitCalled as exc:
+        raise ControllerError(f"{where}: {method}() called {exc}") from None
     except BaseException as exc:
         raise ControllerError(f"{where}: {method}() raised {type(exc).__name__}: "
                               f"{_first_line(exc)}") from None

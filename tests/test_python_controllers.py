@@ -61,10 +61,20 @@ CONTROLLERS_PY = textwrap.dedent(f"""
                 time.sleep(1000)
             if b == "string":
                 return "12"
+            if b == "os_exit":
+                import os
+                os._exit(0)
+            if b == "swallow":  # catches the budget's interrupt and goes on sleeping
+                while True:
+                    try:
+                        time.sleep(1000)
+                    except BaseException:
+                        pass
             return 0.0
 """) + "".join(
     f"\nclass Late_{b}(Late):\n    name = 'late-{b}'\n    behaviour = '{b}'\n"
-    for b in ("raise", "none", "list", "nan", "exit", "sleep", "string")) + textwrap.dedent("""
+    for b in ("raise", "none", "list", "nan", "exit", "sleep", "string", "os_exit", "swallow")
+) + textwrap.dedent("""
 
     class NoStep:
         def reset(self):
@@ -275,6 +285,33 @@ def test_a_step_that_hangs_is_stopped_and_the_process_ends_cleanly(code_dir, tmp
     assert done.returncode == EXIT_CONTROLLER_FAILED, done.stderr
     assert "ran past its budget of 1 s and was stopped" in done.stderr.splitlines()[-1]
     assert "Traceback" not in done.stderr and not out_json.exists()
+
+
+def _bump_subprocess(code_dir, tmp_path, spec):
+    return subprocess.run([str(BIN / "validate"), "bump", "--mass", "256", "--controller",
+                           "passive", "--no-recording", "--python-controller", spec],
+                          capture_output=True, text=True, timeout=300, cwd=tmp_path)
+
+
+def test_os_exit_in_step_or_on_import_is_exit_4_not_a_silent_exit_0(code_dir, tmp_path):
+    done = _bump_subprocess(code_dir, tmp_path, f"{code_dir}/ctrl.py:Late_os_exit")
+    assert done.returncode == EXIT_CONTROLLER_FAILED, done.stderr
+    assert "step() called os._exit(0)" in done.stderr.splitlines()[-1]
+    (tmp_path / "quits.py").write_text("import os\nos._exit(0)\n")
+    done = _bump_subprocess(code_dir, tmp_path, f"{tmp_path}/quits.py:C")
+    assert done.returncode == EXIT_BAD_INPUT, done.stderr
+    assert "os._exit(0)" in done.stderr and len(done.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("behaviour", ["swallow"])
+def test_a_step_that_will_not_stop_ends_the_process_with_exit_4(code_dir, tmp_path, behaviour):
+    """A step that swallows the budget's interrupt is ended by the watchdog's hard stop: one
+    line, exit 4, never a hang. (One long C call that holds the GIL, such as
+    sum(range(10**11)), cannot be stopped from inside the process: README says so.)"""
+    done = _bump_subprocess(code_dir, tmp_path, f"{code_dir}/ctrl.py:Late_{behaviour}")
+    assert done.returncode == EXIT_CONTROLLER_FAILED, done.stderr
+    last = done.stderr.strip().splitlines()[-1]
+    assert f"python controller 'late-{behaviour}' at step" in last and "did not stop" in last
 
 
 def test_sys_exit_in_step_does_not_end_the_process_with_exit_0(code_dir, tmp_path):
