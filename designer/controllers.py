@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from designer.errors import GainsFileError, PythonLoadError
-from designer.gains import Gains, gains_from_dict, vehicle_note
+from designer.gains import Gains, check_vertex_masses, gains_from_dict, vehicle_note
 from designer.model import vertex_weights
 from designer.parameters import N_STATES
 from suite import files
@@ -603,6 +603,7 @@ def controller_from_dict(data: Any, *, source: str, default_name: str) -> Contro
         if "vertex_sprung_mass_kg" in data:
             vertices = files.number_list(data["vertex_sprung_mass_kg"],
                                          f"{source}: vertex_sprung_mass_kg", length=2, positive=True)
+            check_vertex_masses(vertices, f"{source}: vertex_sprung_mass_kg")
             if vertices[0] == vertices[1]:
                 raise InputError(f"{source}: vertex_sprung_mass_kg must be two distinct masses")
             for k in "ABCD":

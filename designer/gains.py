@@ -98,6 +98,19 @@ class Gains:
                 "vertex_sprung_mass_kg": list(self.vertex_sprung_mass_kg)}
 
 
+# The vertex masses a controller is scheduled between: the vehicle files' mass bounds
+# (designer.vehicle.KEY_BOUNDS); a vertex at 1e308 kg broke the certificate's eigen-solver.
+VERTEX_MASS_BOUNDS_KG = (1e-3, 1e6)
+
+
+def check_vertex_masses(masses: tuple[float, ...], where: str) -> None:
+    """InputError naming `where` for a vertex mass outside VERTEX_MASS_BOUNDS_KG."""
+    lo, hi = VERTEX_MASS_BOUNDS_KG
+    for m in masses:
+        if not lo <= m <= hi:
+            raise InputError(f"{where}: {m!r} kg is outside [{lo:g}, {hi:g}] kg")
+
+
 def gains_from_dict(data: Any, *, source: str = "gains", default_name: str = "gains") -> Gains:
     """A `Gains` from a parsed gains file, every field checked: numbers must be JSON numbers
     (not strings or booleans) and finite, C must measure something, the vertex masses must be
@@ -112,6 +125,7 @@ def gains_from_dict(data: Any, *, source: str = "gains", default_name: str = "ga
         K = files.matrix(data["K"], f"{source}: K")
         masses = files.number_list(data["vertex_sprung_mass_kg"],
                                    f"{source}: vertex_sprung_mass_kg", positive=True)
+        check_vertex_masses(masses, f"{source}: vertex_sprung_mass_kg")
         name = files.string(data.get("name", default_name), f"{source}: name")
         feedback = data.get("feedback")
         if feedback is not None:

@@ -747,10 +747,16 @@ def number(value: Any, where: str, *, positive: bool = False, nonnegative: bool 
     return x
 
 
+# Entries of a gains, controller or measurement matrix: the paper's gains are ~1e4 and a fast
+# controller pole ~1e5; beyond 1e12 products overflow towards inf in the analysis (a C entry of
+# 1e308 overflowed in K C and printed numpy's warnings before a message naming no file).
+MAX_MATRIX_ENTRY = 1e12
+
+
 def matrix(value: Any, where: str, *, rows: int | None = None, cols: int | None = None
            ) -> np.ndarray:
-    """A non-empty rectangular matrix of finite numbers given as nested lists (rows x cols
-    when given), or InputError naming `where`."""
+    """A non-empty rectangular matrix of finite numbers of magnitude at most MAX_MATRIX_ENTRY
+    given as nested lists (rows x cols when given), or InputError naming `where`."""
     if not isinstance(value, list) or not value or not all(isinstance(r, list) for r in value):
         raise InputError(f"{where} must be a matrix (a list of rows), got "
                          f"{_show(value)}")
@@ -763,6 +769,11 @@ def matrix(value: Any, where: str, *, rows: int | None = None, cols: int | None 
     if rows is not None and out.shape[0] != rows or cols is not None and out.shape[1] != cols:
         want = f"{rows if rows is not None else 'n'} x {cols if cols is not None else 'm'}"
         raise InputError(f"{where} must be {want}, got {out.shape[0]} x {out.shape[1]}")
+    big = np.argwhere(np.abs(out) > MAX_MATRIX_ENTRY)
+    if big.size:
+        i, j = big[0]
+        raise InputError(f"{where}[{i}][{j}] is {float(out[i, j])!r}, beyond the cap of "
+                         f"{MAX_MATRIX_ENTRY:g} on a matrix entry")
     return out
 
 

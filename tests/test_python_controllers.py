@@ -337,6 +337,10 @@ def _lti(name, n_states, **extra):
     (_lti("huge", 300), "A has 300 rows: over the cap of 64 controller states"),
     (_lti("odd-period", 0, control_period_s=0.00015), "is not a whole number of time steps"),
     ({**_lti("slow", 1), "dt_s": 1e300}, "dt_s must be > 0 and at most 1 s"),
+    ({**_lti("huge-entry", 1), "B": [[1e308, 0, 0, 0]]}, "B[0][0] is 1e+308, beyond the cap"),
+    ({**_lti("far-vertex", 0), "vertex_sprung_mass_kg": [1e308, 256.0],
+      "A": [[], []], "B": [[], []], "C": [[], []], "D": [[[0, 0, -1e3, 0]]] * 2},
+     "vertex_sprung_mass_kg: 1e+308 kg is outside [0.001, 1e+06] kg"),
     (_lti("slow-period", 1, control_period_s=2.0), "control_period_s must be > 0 and at most 1 s"),
 ])
 @pytest.mark.parametrize("command", ["bump", "random"])
