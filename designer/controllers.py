@@ -36,6 +36,7 @@ import signal
 import sys
 import threading
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -728,5 +729,17 @@ def exact_grid_of(spec: Controller, car: Any, mass_range: Any, delay_bound_s: fl
         return loop.A, loop.B, loop.C, loop.A_d, loop.C_d, loop.D
 
     omega_tyre = math.sqrt(car.tyre_stiffness_n_per_m / car.unsprung_mass_kg)
-    return loop_grid(loop_at, masses, delays, floor_gamma1=tyre_hop_floor_gamma1(car, mass_range),
-                     extra_rad_per_s=(omega_tyre,))
+    # A loop whose numbers the analysis cannot resolve (an lti file with entries of 1e-308 or
+    # 5e-324: a division by a vanishing trace, roots of non-finite coefficients) is a one-line
+    # refusal naming the controller, not numpy's warnings and a LinAlgError traceback.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        try:
+            return loop_grid(loop_at, masses, delays,
+                             floor_gamma1=tyre_hop_floor_gamma1(car, mass_range),
+                             extra_rad_per_s=(omega_tyre,))
+        except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError,
+                RuntimeWarning) as exc:
+            raise GainsFileError(f"controller {spec.name!r}: the exact analysis cannot resolve "
+                                 f"its closed loop's numbers ({type(exc).__name__}: "
+                                 f"{_first_line(exc)})") from None

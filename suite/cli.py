@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -127,12 +128,26 @@ def _silence(stream_fd: int) -> None:
         os.close(devnull)
 
 
+# What a terminal acts on (colour, cursor moves, a window title, a carriage return that
+# overwrites the line, a bidirectional override that reorders it) must not come from a name
+# in a file someone sent: every such character is printed as its escape (\x1b, \u202e).
+_TERMINAL_CONTROLS = re.compile("[\x00-\x08\x0b-\x1f\x7f-\x9f\u200e\u200f\u202a-\u202e"
+                                "\u2066-\u2069]")
+
+
+def printable(text: str) -> str:
+    """`text` with every terminal control character but newline and tab escaped."""
+    return _TERMINAL_CONTROLS.sub(lambda m: m.group().encode("unicode_escape").decode("ascii"),
+                                  text)
+
+
 def echo(text: str = "") -> None:
-    """Print a line to stdout; on a closed or broken pipe, drop it and everything after it."""
+    """Print a line to stdout (terminal controls escaped: `printable`); on a closed or broken
+    pipe, drop it and everything after it."""
     if sys.stdout is None:
         return
     try:
-        print(text, flush=True)
+        print(printable(text), flush=True)
     except BrokenPipeError:
         _silence(sys.stdout.fileno())
     except (OSError, ValueError):  # stdout closed under us
@@ -140,11 +155,12 @@ def echo(text: str = "") -> None:
 
 
 def warn(text: str) -> None:
-    """A line to stderr (errors, warnings, progress), dropped if stderr is gone."""
+    """A line to stderr (errors, warnings, progress; terminal controls escaped), dropped if
+    stderr is gone."""
     if sys.stderr is None:
         return
     try:
-        print(text, file=sys.stderr, flush=True)
+        print(printable(text), file=sys.stderr, flush=True)
     except BrokenPipeError:
         _silence(sys.stderr.fileno())
     except (OSError, ValueError):

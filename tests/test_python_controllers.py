@@ -370,3 +370,21 @@ def test_an_lti_controller_built_in_python_checks_its_fields(kwargs, needle):
 
     with pytest.raises(GainsFileError, match=needle):
         LTIController(**kwargs)
+
+
+# -- what a name in a file may do to the terminal -------------------------------------------
+
+def test_terminal_controls_in_a_name_from_a_file_are_printed_escaped(tmp_path, capsys):
+    """A name with colour, window-title, carriage-return and bidirectional-override codes
+    reaches the terminal as escapes, not as codes the terminal would act on."""
+    name = "EVIL\x1b[31mRED\x1b]0;title\x07\rOVER\u202eX"
+    twin = {"name": name, "C": np.eye(4).tolist(), "K": [[0, 0, -1000.0, 0]] * 2,
+            "vertex_sprung_mass_kg": [384, 256]}
+    path = tmp_path / "esc.json"
+    path.write_text(json.dumps(twin))
+    code, out, err = bump(["--controller", "passive", "--gains", str(path),
+                           "--timestep-s", "0.001"], capsys)
+    assert code == EXIT_OK, err
+    for text in (out, err):
+        assert not any(c in text for c in "\x1b\x07\r\u202e"), repr(text[:300])
+    assert "EVIL\\x1b[31mRED" in out
