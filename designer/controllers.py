@@ -256,27 +256,30 @@ class FileClass:
 
     def load_class(self) -> type:
         where = f"--python-controller {self.describe()!r}"
-        data = files.read_bytes(self.path, what=f"{where}: file", max_bytes=MAX_PYTHON_FILE_BYTES)
-        if hashlib.sha256(data).hexdigest() != self.sha256:
-            raise PythonLoadError(f"{where}: the file changed since it was named")
-        cached = _LOADED.get((self.path, self.sha256))
-        if cached is None:
-            module = _load_module(Path(self.path), where=where)
-            cls = getattr(module, self.class_name, None)
-            if cls is None:
-                raise PythonLoadError(f"{where}: the file defines no {self.class_name!r}")
-            if not isinstance(cls, type) or cls.__module__ != module.__name__:
-                raise PythonLoadError(f"{where}: {self.class_name!r} must be a class defined in "
-                                      f"that file, got {type(cls).__name__} "
-                                      f"{getattr(cls, '__module__', '?')}")
-            cached = _LOADED[(self.path, self.sha256)] = cls
-        return cached
+        module = _LOADED.get((self.path, self.sha256))
+        if module is None:  # first use in this process: the file must be the one named
+            data = files.read_bytes(self.path, what=f"{where}: file",
+                                    max_bytes=MAX_PYTHON_FILE_BYTES)
+            if hashlib.sha256(data).hexdigest() != self.sha256:
+                raise PythonLoadError(f"{where}: the file changed since it was named")
+            module = _LOADED[(self.path, self.sha256)] = _load_module(Path(self.path),
+                                                                      where=where)
+        cls = getattr(module, self.class_name, None)
+        if cls is None:
+            raise PythonLoadError(f"{where}: the file defines no {self.class_name!r}")
+        if not isinstance(cls, type) or cls.__module__ != module.__name__:
+            raise PythonLoadError(f"{where}: {self.class_name!r} must be a class defined in "
+                                  f"that file, got {type(cls).__name__} "
+                                  f"{getattr(cls, '__module__', '?')}")
+        return cls
 
     def __call__(self) -> Any:
         return _construct(self.load_class(), f"--python-controller {self.describe()!r}")
 
 
-_LOADED: dict[tuple[str, str], type] = {}
+# The modules loaded from the files the user named, by (path, sha256): each file runs once
+# per process, and every class named in it comes from that one run.
+_LOADED: dict[tuple[str, str], Any] = {}
 # A controller's source is code, not data, but it is still read whole before it runs.
 MAX_PYTHON_FILE_BYTES = 1 << 20
 

@@ -215,6 +215,14 @@ def test_a_named_python_controller_runs_as_its_static_twin_on_both_models(code_d
         assert a["sprung_accel_m_per_s2"] < peaks["passive", model]["sprung_accel_m_per_s2"]
 
 
+def test_two_classes_of_one_file_are_two_controllers(code_dir, capsys):
+    code, out, err = bump(["--controller", "passive", "--timestep-s", "0.001",
+                           "--python-controller", f"{code_dir}/ctrl.py:Skyhook",
+                           "--python-controller", f"{code_dir}/ctrl.py:Late"], capsys)
+    assert code == EXIT_OK, err
+    assert "== skyhook-py" in out and "== late" in out
+
+
 @pytest.mark.parametrize("vehicle", OTHER_VEHICLES)
 def test_a_python_controller_runs_on_another_vehicle_alone(code_dir, vehicle, capsys):
     code, out, err = bump(["--controller", "passive", "--python-controller",
