@@ -37,6 +37,7 @@ import sys
 import threading
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -220,8 +221,8 @@ def _load_module(path: Path, *, where: str):
     module = importlib.util.module_from_spec(loader)
     sys.modules[module_name] = module  # as importlib's recipe does (dataclasses look it up)
     try:
-        _within_budget(loader.loader.exec_module, (module,), PYTHON_LOAD_BUDGET_S,
-                       f"{where}: running the file")
+        _within_budget(loader.loader.exec_module, (module,), PYTHON_LOAD_BUDGET_S, where,
+                       "running the file")
     except KeyboardInterrupt:
         raise
     except _Overran:
@@ -286,7 +287,7 @@ MAX_PYTHON_FILE_BYTES = 1 << 20
 
 def _construct(cls: type, where: str) -> Any:
     try:
-        return _within_budget(cls, (), PYTHON_LOAD_BUDGET_S, f"{where}: {cls.__name__}()")
+        return _within_budget(cls, (), PYTHON_LOAD_BUDGET_S, where, f"{cls.__name__}()")
     except KeyboardInterrupt:
         raise
     except _Overran:
@@ -371,6 +372,14 @@ class _Overran(BaseException):
     in the user's code does not swallow it)."""
 
 
+# Where a call is made, as text or as a function giving it (built only for an error message).
+Where = str | Callable[[], str]
+
+
+def _text(where: Where) -> str:
+    return where if isinstance(where, str) else where()
+
+
 class _OsExitCalled(BaseException):
     """os._exit called by a Python controller: turned into an exception while the suite calls
     it (os._exit would end the command at once with the controller's code, say 0)."""
@@ -401,15 +410,16 @@ class _Watchdog:
 
     def __init__(self) -> None:
         self.deadline: float | None = None
-        self.what = ""
+        self.where: Where = ""
+        self.method = ""
         self.budget_s = 0.0
         self._pid: int | None = None
         self._previous: Any = None
 
-    def arm(self, seconds: float, what: str) -> None:
+    def arm(self, seconds: float, where: Where, method: str) -> None:
         if self._pid != os.getpid():  # first use, or a forked child (threads do not fork)
             self._start()
-        self.what, self.budget_s = what, seconds
+        self.where, self.method, self.budget_s = where, method, seconds
         self.deadline = time.monotonic() + seconds
 
     def disarm(self) -> None:
@@ -435,8 +445,9 @@ class _Watchdog:
             if deadline is None or time.monotonic() < deadline:
                 continue
             if time.monotonic() >= deadline + self.HARD_STOP_S:
-                line = (f"error: {self.what} ran past its budget of {self.budget_s:g} s and did "
-                        f"not stop {self.HARD_STOP_S:g} s after it was interrupted: the process "
+                line = (f"error: {_text(self.where)}: {self.method} ran past its budget of "
+                        f"{self.budget_s:g} s and did not stop {self.HARD_STOP_S:g} s after it "
+                        f"was interrupted: the process "
                         f"was ended (exit {EXIT_CONTROLLER_FAILED})\n")
                 with contextlib.suppress(OSError):
                     os.write(2, line.encode("utf-8", "replace"))
@@ -447,7 +458,7 @@ class _Watchdog:
 _WATCHDOG = _Watchdog()
 
 
-def _within_budget(call: Any, args: tuple, seconds: float, what: str) -> Any:
+def _within_budget(call: Any, args: tuple, seconds: float, where: Where, method: str) -> Any:
     """call(*args), stopped past `seconds` (main thread; elsewhere found when it returns), with
     os._exit turned into _OsExitCalled while it runs (main thread only: other threads of a
     Dask worker may need the real one)."""
@@ -457,7 +468,7 @@ def _within_budget(call: Any, args: tuple, seconds: float, what: str) -> Any:
         if time.monotonic() - start > seconds:
             raise _Overran
         return value
-    _WATCHDOG.arm(seconds, what)
+    _WATCHDOG.arm(seconds, where, method)
     os._exit = _refuse_os_exit
     try:
         return call(*args)
@@ -466,34 +477,35 @@ def _within_budget(call: Any, args: tuple, seconds: float, what: str) -> Any:
         _WATCHDOG.disarm()
 
 
-def checked_call(call: Any, *args: Any, where: str, method: str,
+def checked_call(call: Any, *args: Any, where: Where, method: str,
                  budget_s: float = PYTHON_STEP_BUDGET_S) -> Any:
     """`call(*args)` of a Python controller within its budget; ControllerError naming `where`
-    and `method` if it raises, calls sys.exit or overruns (KeyboardInterrupt passes)."""
+    (a string, or a function giving it: formatted only for an error, not at every step) and
+    `method` if it raises, calls sys.exit or overruns (KeyboardInterrupt passes)."""
     try:
-        return _within_budget(call, args, budget_s, f"{where}: {method}()")
+        return _within_budget(call, args, budget_s, where, f"{method}()")
     except _Overran:
-        raise ControllerError(f"{where}: {method}() ran past its budget of {budget_s:g} s and "
+        raise ControllerError(f"{_text(where)}: {method}() ran past its budget of {budget_s:g} s and "
                               f"was stopped") from None
     except KeyboardInterrupt:
         raise
     except SystemExit as exc:
-        raise ControllerError(f"{where}: {method}() called sys.exit({exc.code!r})") from None
+        raise ControllerError(f"{_text(where)}: {method}() called sys.exit({exc.code!r})") from None
     except _OsExitCalled as exc:
-        raise ControllerError(f"{where}: {method}() called {exc}") from None
+        raise ControllerError(f"{_text(where)}: {method}() called {exc}") from None
     except BaseException as exc:
-        raise ControllerError(f"{where}: {method}() raised {type(exc).__name__}: "
+        raise ControllerError(f"{_text(where)}: {method}() raised {type(exc).__name__}: "
                               f"{_first_line(exc)}") from None
 
 
-def checked_step(obj: Any, t_s: float, y: np.ndarray, *, where: str) -> float:
+def checked_step(obj: Any, t_s: float, y: np.ndarray, *, where: Where) -> float:
     """u = obj.step(t_s, y) as one finite force [N] (an int or float, a numpy scalar or a
     one-element array); ControllerError naming `where` and what it returned otherwise."""
     value = checked_call(obj.step, t_s, y, where=where, method="step")
     u = _one_force(value)
     if u is None or not math.isfinite(u):
         shown = repr(value) if len(repr(value)) <= 60 else repr(value)[:57] + "..."
-        raise ControllerError(f"{where}: step() returned {shown} ({type(value).__name__}), "
+        raise ControllerError(f"{_text(where)}: step() returned {shown} ({type(value).__name__}), "
                               f"not one finite force [N]")
     return u
 

@@ -322,8 +322,9 @@ class ControlLaw:
         u = np.where(update, u_new, u)
         for i in self._python:
             if update[i]:
-                where = (f"python controller {self.controllers[i].name!r} at step {k} "
-                         f"(t = {t_s:.6g} s)")
+                def where(i=i):  # formatted only if the step fails
+                    return (f"python controller {self.controllers[i].name!r} at step {k} "
+                            f"(t = {t_s:.6g} s)")
                 u[i] = checked_step(self._objects[i], t_s, self._C_y[i] @ x[i], where=where)
         self._held = u
         return u
