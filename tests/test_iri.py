@@ -2,6 +2,7 @@
 independent public implementation on a public measured profile, and through the suite's own
 linear model and MuJoCo quarter car (the golden car as a vehicle preset)."""
 
+import decimal
 from pathlib import Path
 
 import numpy as np
@@ -17,26 +18,37 @@ from validate.sim.batch import zoh_discretise
 DATA = Path(__file__).resolve().parent / "data" / "iri"
 PROFILE_1 = DATA / "profile_1.txt"
 
-# Sayers' ST and PR for dx = 0.25 m at 80 km/h, as printed in World Bank Technical Paper 46
-# (Sayers, Gillespie, Paterson 1986, p. 36) and in M. W. Sayers, "On the Calculation of
-# International Roughness Index from Longitudinal Road Profile", TRR 1501 (1995); the same
-# digits are embedded in public implementations (michalsorel/iri python/iri.py, method 0's
-# comment "Default for dx == 0.25cm"; others quote WTP-46 p. 36).
-SAYERS_ST_0_25 = np.array([
-    [0.9966071, 1.091514e-2, -2.083274e-3, 3.190145e-4],
-    [-0.5563044, 0.9438768, -0.8324718, 5.064701e-2],
-    [2.153176e-2, 2.126763e-3, 0.7508714, 8.221888e-3],
-    [3.335013, 0.3376467, -39.12762, 0.4347564],
-])
-SAYERS_PR_0_25 = np.array([5.476107e-3, 1.388776, 0.2275968, 35.79262])
-# Printed to 7 significant digits: 6 digits hold for every entry of ST and for PR(2..4)
-# (measured worst 4.3e-7 relative).
+# Sayers' ST and PR at 80 km/h as printed (7 significant digits). dx = 0.25 m: World Bank
+# Technical Paper 46 (Sayers, Gillespie, Paterson 1986, p. 36) and M. W. Sayers, "On the
+# Calculation of International Roughness Index from Longitudinal Road Profile", TRR 1501
+# (1995); the same digits in michalsorel/iri (python/iri.py, method 0's comment "Default for
+# dx == 0.25cm") and vsimko/rroad (R/rroad-package.R, IRI_COEF_250; MIT). dx = 0.1 m:
+# vsimko/rroad, IRI_COEF_100 (it names no source for the table).
+SAYERS_PRINTED = {
+    0.25: (np.array([[0.9966071, 1.091514e-2, -2.083274e-3, 3.190145e-4],
+                     [-0.5563044, 0.9438768, -0.8324718, 5.064701e-2],
+                     [2.153176e-2, 2.126763e-3, 0.7508714, 8.221888e-3],
+                     [3.335013, 0.3376467, -39.12762, 0.4347564]]),
+           np.array([5.476107e-3, 1.388776, 0.2275968, 35.79262])),
+    0.1: (np.array([[0.9994014, 4.442351e-3, 2.188854e-4, 5.72179e-5],
+                    [-0.2570548, 0.975036, 7.966216e-3, 2.458427e-2],
+                    [3.960378e-3, 3.814527e-4, 0.9548048, 4.055587e-3],
+                    [1.687312, 0.1638951, -19.34264, 0.7948701]]),
+          np.array([3.793992e-4, 0.2490886, 4.123478e-2, 17.65532])),
+}
+# 6 digits hold for every entry of ST and for PR(2..4): measured worst 3.8e-7 (ST) and
+# 4.3e-7 (PR) relative at 0.25 m, 9.2e-7 and 2.5e-7 at 0.1 m.
 SIX_DIGITS = 1e-6
-# PR(1), the smallest entry (the sprung mass's slope gained over one sample), is printed
-# 9.9e-8 below the exact ZOH (1.8e-5 relative): the print's own precision (the tables for
-# other intervals are off more, 50 mm by 6e-4), not the model: the exact value is confirmed
-# by the Taylor series of the integral. Absolute: 2e-7 of an entry of 5.5e-3.
-PR1_ABS = 2e-7
+# PR(1) does not: printed 9.9e-8 (1.8e-5 relative) below the exact ZOH at 0.25 m, 2.8e-7
+# (7.3e-4) at 0.1 m. The print is what is off. A constant slope is a steady state of the
+# golden car (A e = -B with e = [1, 0, 1, 0]: the road enters through the tyre spring only),
+# so PR = A^-1 (ST - I) B = e - ST e exactly, PR(1) = 1 - ST(1,1) - ST(1,3): the printed ST
+# gives PR(1) to within its own rounding of the exact value, and not the printed PR(1)
+# (test_the_printed_pr1_disagrees_with_the_printed_st). PR(1) is that difference of numbers
+# near 1, so round-off in the 7th digit of ST is 1e-5 of PR(1): the size of a single-precision
+# computation's error (ST by Taylor series and A^-1 in numpy float32: PR(1) off by -3.1e-7 at
+# 0.25 m, -1.7e-7 at 0.1 m). Our ST and PR are the exact ZOH to 1e-11 (60-digit Taylor series).
+EXACT_ZOH_RTOL = 1e-11
 
 # michalsorel/iri python/iri.py (MIT; Sroubek, Sorel, Zak, IJPRT 2021), run unmodified on
 # profile_1.txt (tests/data/iri/README.md): 20 m segments from 478 m, method 2 (their
@@ -57,11 +69,66 @@ def profile_1():
     return data[:, 0], data[:, 1]
 
 
-def test_the_exact_zoh_reproduces_sayers_published_matrices():
-    ST, PR = iri.sayers_coefficients(0.25)
-    assert np.max(np.abs(ST / SAYERS_ST_0_25 - 1.0)) < SIX_DIGITS
-    assert np.max(np.abs(PR[1:] / SAYERS_PR_0_25[1:] - 1.0)) < SIX_DIGITS
-    assert abs(PR[0] - SAYERS_PR_0_25[0]) < PR1_ABS
+def _exact_zoh(dx_m: str, digits: int = 60, terms: int = 400):
+    """(ST, PR) of the golden car over dx_m / v by Taylor series in `digits`-digit decimals:
+    ST = sum (A dt)^k / k!, PR = sum A^k dt^(k+1) / (k+1)! B (the integral, not e - ST e)."""
+    ctx = decimal.Context(prec=digits)
+    D = ctx.create_decimal
+    kt, ks, cs, mu = (D(repr(v)) for v in (iri.TYRE_STIFFNESS_PER_SPRUNG_MASS,
+                                           iri.SUSPENSION_STIFFNESS_PER_SPRUNG_MASS,
+                                           iri.SUSPENSION_DAMPING_PER_SPRUNG_MASS,
+                                           iri.UNSPRUNG_PER_SPRUNG_MASS))
+    zero, one = D(0), D(1)
+    A = [[zero, one, zero, zero], [-ks, -cs, ks, cs], [zero, zero, zero, one],
+         [ctx.divide(ks, mu), ctx.divide(cs, mu), ctx.divide(-(kt + ks), mu),
+          ctx.divide(-cs, mu)]]
+    dt = ctx.divide(D(dx_m), ctx.divide(D(80), D("3.6")))
+    with decimal.localcontext(ctx):
+        term = [[one if i == j else zero for j in range(4)] for i in range(4)]
+        ST = [row[:] for row in term]
+        v = [zero, zero, zero, kt / mu]  # A^k B dt^k / (k+1)!
+        PR = [b * dt for b in v]
+        for k in range(1, terms):
+            term = [[sum(term[i][m] * A[m][j] for m in range(4)) * dt / k for j in range(4)]
+                    for i in range(4)]
+            ST = [[ST[i][j] + term[i][j] for j in range(4)] for i in range(4)]
+            v = [sum(A[i][m] * v[m] for m in range(4)) * dt / (k + 1) for i in range(4)]
+            PR = [PR[i] + v[i] * dt for i in range(4)]
+    return np.array([[float(x) for x in row] for row in ST]), np.array([float(x) for x in PR])
+
+
+@pytest.mark.parametrize("dx_m", ["0.25", "0.1"])
+def test_sayers_coefficients_are_the_exact_zoh(dx_m):
+    ST, PR = iri.sayers_coefficients(float(dx_m))
+    ST_exact, PR_exact = _exact_zoh(dx_m)
+    assert np.max(np.abs(ST / ST_exact - 1.0)) < EXACT_ZOH_RTOL
+    assert np.max(np.abs(PR / PR_exact - 1.0)) < EXACT_ZOH_RTOL
+    e = np.array([1.0, 0.0, 1.0, 0.0])  # a constant slope is a steady state: PR = e - ST e
+    assert np.max(np.abs(PR - (e - ST_exact @ e))) < 1e-14
+
+
+@pytest.mark.parametrize("dx_m", sorted(SAYERS_PRINTED))
+def test_the_exact_zoh_reproduces_sayers_published_matrices(dx_m):
+    ST_printed, PR_printed = SAYERS_PRINTED[dx_m]
+    ST, PR = iri.sayers_coefficients(dx_m)
+    assert np.max(np.abs(ST / ST_printed - 1.0)) < SIX_DIGITS
+    assert np.max(np.abs(PR[1:] / PR_printed[1:] - 1.0)) < SIX_DIGITS
+
+
+def _half_unit_of_7_digits(value: float) -> float:
+    return 0.5 * 10.0 ** (np.floor(np.log10(abs(value))) - 6)
+
+
+@pytest.mark.parametrize("dx_m", sorted(SAYERS_PRINTED))
+def test_the_printed_pr1_disagrees_with_the_printed_st(dx_m):
+    """PR(1) = 1 - ST(1,1) - ST(1,3) exactly; from the printed ST, within its rounding, comes
+    our PR(1), not the printed one."""
+    ST_printed, PR_printed = SAYERS_PRINTED[dx_m]
+    implied = 1.0 - ST_printed[0, 0] - ST_printed[0, 2]
+    rounding = _half_unit_of_7_digits(ST_printed[0, 0]) + _half_unit_of_7_digits(ST_printed[0, 2])
+    ours = iri.sayers_coefficients(dx_m)[1][0]
+    assert abs(ours - implied) < rounding
+    assert abs(PR_printed[0] - implied) > rounding
 
 
 def test_the_suites_plant_discretised_is_sayers_recursion():
@@ -78,7 +145,7 @@ def test_the_suites_plant_discretised_is_sayers_recursion():
     ST_exact, PR_exact = iri.sayers_coefficients(0.25)
     assert np.max(np.abs(ST - ST_exact)) < 1e-12
     assert np.max(np.abs(PR - PR_exact)) < 1e-11
-    assert np.max(np.abs(ST / SAYERS_ST_0_25 - 1.0)) < SIX_DIGITS
+    assert np.max(np.abs(ST / SAYERS_PRINTED[0.25][0] - 1.0)) < SIX_DIGITS
     # B1d of the plant is the road velocity's ZOH: the integral of Ad, applied to B1
     assert np.allclose(B1d, np.linalg.solve(plant(car).A, (Ad - np.eye(4)) @ plant(car).B1[:, 0]))
 

@@ -14,8 +14,9 @@ i.e. the accumulated suspension stroke per distance. Between samples the profile
 (its slope constant over each sample, as Sayers' algorithm assumes), which is also the
 suite's road convention: the state update over one sample is the exact zero-order hold of
 the slope, x_{k+1} = ST x_k + PR s_k with Sayers' matrices ST = e^{A dt},
-PR = A^-1 (ST - I) B, dt = dx / v (`sayers_coefficients`; at dx = 0.25 m they reproduce
-the matrices printed in WTP-46 and Sayers 1995, tests/test_iri.py).
+PR = A^-1 (ST - I) B, dt = dx / v (`sayers_coefficients`; they reproduce the ST printed for
+dx = 0.25 m (WTP-46, Sayers 1995) and 0.1 m to 6 digits and PR(2..4) too; the printed PR(1)
+is off in its 5th digit, inconsistent with the printed ST: tests/test_iri.py).
 
 Segments are whole segments from the first sample (a last partial segment is not reported;
 the overall IRI covers the whole profile). Only positions on a uniform grid are taken; a
@@ -83,7 +84,8 @@ def golden_car_matrices() -> tuple[np.ndarray, np.ndarray]:
 
 def sayers_coefficients(sample_interval_m: float) -> tuple[np.ndarray, np.ndarray]:
     """Sayers' (ST (4,4), PR (4,)) for a sample interval dx [m] at 80 km/h: the exact
-    zero-order hold of the golden car over dt = dx / v, ST = e^{A dt}, PR = A^-1 (ST - I) B."""
+    zero-order hold of the golden car over dt = dx / v, ST = e^{A dt}, PR = A^-1 (ST - I) B
+    (= e - ST e with e = [1, 0, 1, 0]: a constant slope is a steady state)."""
     A, B = golden_car_matrices()
     ST = expm(A * (sample_interval_m / IRI_SPEED_M_PER_S))
     return ST, np.linalg.solve(A, (ST - np.eye(4)) @ B)
