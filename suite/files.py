@@ -666,28 +666,30 @@ def read_text(path: str | os.PathLike, *, what: str, max_bytes: int = MAX_INPUT_
         raise InputError(f"{what} {str(path)!r} is not UTF-8 text (byte {exc.start})") from None
 
 
-def read_bytes(path: str | os.PathLike, *, what: str, max_bytes: int = MAX_INPUT_BYTES) -> bytes:
-    """The bytes of an input file, or InputError naming the file: missing, not a regular file,
-    or larger than `max_bytes`."""
+def read_bytes(path: str | os.PathLike, *, what: str, max_bytes: int = MAX_INPUT_BYTES,
+               error: type[InputError] = InputError) -> bytes:
+    """The bytes of an input file, or `error` naming the file: missing, not a regular file (a
+    FIFO or device would block or never end: refused before it is opened), or larger than
+    `max_bytes`."""
     p = Path(path)
     try:
         st = os.stat(p)
-    except FileNotFoundError:
-        raise InputError(f"{what} not found: {str(p)!r}") from None
+    except FileNotFoundError as exc:
+        raise error(f"{what} not found: {str(p)!r} ({exc.strerror})") from None
     except OSError as exc:
-        raise InputError(f"cannot read {what} {str(p)!r}: {exc.strerror or exc}") from None
+        raise error(f"cannot read {what} {str(p)!r}: {exc.strerror or exc}") from None
     if not stat.S_ISREG(st.st_mode):
-        raise InputError(f"{what} {str(p)!r} is not a regular file")
+        raise error(f"{what} {str(p)!r} is not a regular file")
     if st.st_size > max_bytes:
-        raise InputError(f"{what} {str(p)!r} is {st.st_size} bytes, over the cap of "
-                         f"{max_bytes} bytes")
+        raise error(f"{what} {str(p)!r} is {st.st_size} bytes, over the cap of "
+                    f"{max_bytes} bytes")
     try:
         with open(p, "rb") as fh:
             data = fh.read(max_bytes + 1)
     except OSError as exc:
-        raise InputError(f"cannot read {what} {str(p)!r}: {exc.strerror or exc}") from None
-    if len(data) > max_bytes:
-        raise InputError(f"{what} {str(p)!r} is over the cap of {max_bytes} bytes")
+        raise error(f"cannot read {what} {str(p)!r}: {exc.strerror or exc}") from None
+    if len(data) > max_bytes:  # grew since the stat
+        raise error(f"{what} {str(p)!r} is over the cap of {max_bytes} bytes")
     return data
 
 

@@ -134,9 +134,7 @@ def test_a_profile_that_is_not_a_regular_file_is_refused_without_reading_it(
     for argv in ([*QUIET, str(path)], ["iri", str(path)]):
         if suffix == ".txt" and argv[0] == "road":
             continue  # .txt is validate iri's format only
-        _refused("validate", argv, capsys, str(path))
-        if suffix != ".txt":  # the .txt reader words it as suite.files does
-            _refused("validate", argv, capsys, reason)
+        _refused("validate", argv, capsys, str(path), reason)  # every reader: suite.files
 
 
 def test_more_samples_than_the_cap_are_refused_before_they_are_parsed(write, capsys):

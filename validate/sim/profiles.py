@@ -47,14 +47,13 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 import re
-import stat
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
+from suite import files
 from validate.errors import RoadError
 
 #: Fills of missing samples (module docstring).
@@ -158,23 +157,10 @@ def describe_nan(profile: RoadProfile, values: np.ndarray, offset_m: float) -> s
             f"{', or crg' if profile.format == 'crg' else ''}) to fill them")
 
 
-def _read_bytes(source: str, path: str | Path) -> bytes:
+def _read_bytes(path: str | Path) -> bytes:
     """The file's bytes: a regular file within MAX_PROFILE_BYTES (RoadError naming it)."""
-    try:
-        st = os.stat(path)
-        if not stat.S_ISREG(st.st_mode):
-            raise RoadError(f"road {source}: not a regular file (a folder, FIFO or device is "
-                            f"not read)")
-        if st.st_size > MAX_PROFILE_BYTES:
-            raise RoadError(f"road {source}: {st.st_size} bytes, over the cap of "
-                            f"{MAX_PROFILE_BYTES} bytes")
-        with open(path, "rb") as fh:
-            data = fh.read(MAX_PROFILE_BYTES + 1)
-    except OSError as exc:
-        raise RoadError(f"road {source}: cannot be read: {exc.strerror or exc}") from None
-    if len(data) > MAX_PROFILE_BYTES:
-        raise RoadError(f"road {source}: over the cap of {MAX_PROFILE_BYTES} bytes")
-    return data
+    return files.read_bytes(path, what="road profile", max_bytes=MAX_PROFILE_BYTES,
+                            error=RoadError)
 
 
 def _check_samples(source: str, samples: int, cells: int) -> None:
@@ -228,7 +214,7 @@ def read_csv(path: str | Path) -> RoadProfile:
     """A CSV profile (module docstring), every cell checked (RoadError naming the file)."""
     source = str(path)
     try:
-        text = _read_bytes(source, path).decode("utf-8-sig")  # a byte order mark is not text
+        text = _read_bytes(path).decode("utf-8-sig")  # a byte order mark is not text
     except UnicodeDecodeError as exc:
         raise RoadError(f"road {source}: not UTF-8 text (byte {exc.start})") from None
     lines = [(n, line) for n, line in enumerate(text.splitlines(), 1)
@@ -289,7 +275,7 @@ def read_crg(path: str | Path, *, fill_nan: str | None = None) -> RoadProfile:
     except ImportError:
         raise RoadError(f"road {source}: reading OpenCRG needs the optional package pyopencrg "
                         f"(pip install 'suspension-validation[roads]')") from None
-    header = _read_bytes(source, path).split(b"\n$$$$", 1)[0]  # the data may be binary
+    header = _read_bytes(path).split(b"\n$$$$", 1)[0]  # the data may be binary
     if re.search(rb"^\s*\$ROAD_CRG_FILE\b", header, re.IGNORECASE | re.MULTILINE):
         raise RoadError(f"road {source}: refers to another file ($ROAD_CRG_FILE); a road "
                         f"file is read alone: give the data file itself")
