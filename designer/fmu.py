@@ -289,19 +289,43 @@ static int advance(Instance *s, double t, double h) {
     return 1;
 }
 
-static int get_value(Instance *s, unsigned int vr, double *value) {
-    if (vr == @OUTPUT_VR@) *value = output(s);
-    else if (vr == @MASS_VR@) *value = s->mass_kg;
-    else if (vr == @TIME_VR@) *value = s->time;
-    else if (vr >= 1 && vr <= N_INPUTS) *value = s->y[vr - 1];
-    else { log_error(s, "unknown value reference"); return 0; }
+static int get_values(Instance *s, const fmi@V@ValueReference vr[], size_t n, double value[]) {
+    size_t i;
+    for (i = 0; i < n; i++) {
+        if (vr[i] == @OUTPUT_VR@) value[i] = output(s);
+        else if (vr[i] == @MASS_VR@) value[i] = s->mass_kg;
+        else if (vr[i] == @TIME_VR@) value[i] = s->time;
+        else if (vr[i] >= 1 && vr[i] <= N_INPUTS) value[i] = s->y[vr[i] - 1];
+        else { log_error(s, "unknown value reference"); return 0; }
+    }
     return 1;
 }
 
-static int set_value(Instance *s, unsigned int vr, double value) {
-    if (vr >= 1 && vr <= N_INPUTS) s->y[vr - 1] = value;
-    else if (vr == @MASS_VR@ && !s->initialised) s->mass_kg = value;
-    else { log_error(s, "value reference not settable now"); return 0; }
+static int set_values(Instance *s, const fmi@V@ValueReference vr[], size_t n,
+                      const double value[]) {
+    size_t i;
+    for (i = 0; i < n; i++) {
+        if (vr[i] >= 1 && vr[i] <= N_INPUTS) s->y[vr[i] - 1] = value[i];
+        else if (vr[i] == @MASS_VR@ && !s->initialised) s->mass_kg = value[i];
+        else { log_error(s, "value reference not settable now"); return 0; }
+    }
+    return 1;
+}
+
+/* An instance as instantiated and after a reset: no input, no state, the default mass. */
+static void reset(Instance *s) {
+    memset(s->y, 0, sizeof(s->y));
+    memset(s->x, 0, sizeof(s->x));
+    s->mass_kg = @DEFAULT_MASS@;
+    s->time = 0.0;
+    s->initialised = 0;
+}
+
+/* Leaving initialisation: the matrices at the mass set, the controller state at rest. */
+static int initialise(Instance *s) {
+    memset(s->x, 0, sizeof(s->x));
+    if (!schedule(s)) return 0;
+    s->initialised = 1;
     return 1;
 }
 
@@ -330,7 +354,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
     if (!s) return NULL;
     s->cb = *cb;
     s->name = name;
-    s->mass_kg = @DEFAULT_MASS@;
+    reset(s);
     return s;
 }
 
@@ -349,36 +373,21 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDef, fmi2Real tol
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
-    Instance *s = (Instance *)c;
-    memset(s->x, 0, sizeof(s->x));
-    if (!schedule(s)) return fmi2Error;
-    s->initialised = 1;
-    return fmi2OK;
+    return initialise((Instance *)c) ? fmi2OK : fmi2Error;
 }
 
 fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
 
-fmi2Status fmi2Reset(fmi2Component c) {
-    Instance *s = (Instance *)c;
-    memset(s->y, 0, sizeof(s->y));
-    memset(s->x, 0, sizeof(s->x));
-    s->mass_kg = @DEFAULT_MASS@;
-    s->initialised = 0;
-    return fmi2OK;
-}
+fmi2Status fmi2Reset(fmi2Component c) { reset((Instance *)c); return fmi2OK; }
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                        fmi2Real value[]) {
-    size_t i;
-    for (i = 0; i < nvr; i++) if (!get_value((Instance *)c, vr[i], &value[i])) return fmi2Error;
-    return fmi2OK;
+    return get_values((Instance *)c, vr, nvr, value) ? fmi2OK : fmi2Error;
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                        const fmi2Real value[]) {
-    size_t i;
-    for (i = 0; i < nvr; i++) if (!set_value((Instance *)c, vr[i], value[i])) return fmi2Error;
-    return fmi2OK;
+    return set_values((Instance *)c, vr, nvr, value) ? fmi2OK : fmi2Error;
 }
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
@@ -466,7 +475,7 @@ fmi3Instance fmi3InstantiateCoSimulation(
     if (!s) return NULL;
     s->env = instanceEnvironment;
     s->log = logMessage;
-    s->mass_kg = @DEFAULT_MASS@;
+    reset(s);
     return s;
 }
 
@@ -481,42 +490,24 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
 }
 
 fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
-    Instance *s = (Instance *)instance;
-    memset(s->x, 0, sizeof(s->x));
-    if (!schedule(s)) return fmi3Error;
-    s->initialised = 1;
-    return fmi3OK;
+    return initialise((Instance *)instance) ? fmi3OK : fmi3Error;
 }
 
 fmi3Status fmi3EnterStepMode(fmi3Instance instance) { (void)instance; return fmi3OK; }
 fmi3Status fmi3Terminate(fmi3Instance instance) { (void)instance; return fmi3OK; }
 
-fmi3Status fmi3Reset(fmi3Instance instance) {
-    Instance *s = (Instance *)instance;
-    memset(s->y, 0, sizeof(s->y));
-    memset(s->x, 0, sizeof(s->x));
-    s->mass_kg = @DEFAULT_MASS@;
-    s->time = 0.0;
-    s->initialised = 0;
-    return fmi3OK;
-}
+fmi3Status fmi3Reset(fmi3Instance instance) { reset((Instance *)instance); return fmi3OK; }
 
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                           fmi3Float64 values[], size_t nValues) {
-    size_t i;
     if (nValues != nvr) return fmi3Error;
-    for (i = 0; i < nvr; i++)
-        if (!get_value((Instance *)instance, vr[i], &values[i])) return fmi3Error;
-    return fmi3OK;
+    return get_values((Instance *)instance, vr, nvr, values) ? fmi3OK : fmi3Error;
 }
 
 fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                           const fmi3Float64 values[], size_t nValues) {
-    size_t i;
     if (nValues != nvr) return fmi3Error;
-    for (i = 0; i < nvr; i++)
-        if (!set_value((Instance *)instance, vr[i], values[i])) return fmi3Error;
-    return fmi3OK;
+    return set_values((Instance *)instance, vr, nvr, values) ? fmi3OK : fmi3Error;
 }
 
 fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 t, fmi3Float64 h,

@@ -333,3 +333,58 @@ def test_a_zip_bomb_is_refused_from_its_directory_before_anything_is_inflated(tm
     code, out, err = _bump(["--gains", str(mapping), "--fmu-controller", str(bomb)], capsys)
     assert code == EXIT_BAD_INPUT and len(err.strip().splitlines()) == 1, err
     assert "unpacks to 314572800 bytes" in err and out == "", err
+
+
+def _reset_run(fmu, three: bool, inputs: int, mass_kg: float | None, period_s: float,
+               steps: int = 6) -> list[float]:
+    """The forces of `steps` doSteps from initialisation (at `mass_kg` if scheduled), then
+    fmiReset and the mass the instance reports (before it is initialised again)."""
+    get, set_ = (fmu.getFloat64, fmu.setFloat64) if three else (fmu.getReal, fmu.setReal)
+    if three:
+        fmu.enterInitializationMode(startTime=0.0)
+    else:
+        fmu.setupExperiment(startTime=0.0)
+    if mass_kg is not None:
+        set_([1000], [mass_kg])
+    if not three:
+        fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    if three:
+        fmu.enterStepMode()
+    forces = []
+    for k in range(steps):
+        set_(list(range(1, inputs + 1)), [0.01 * (k + 1) * (-1) ** i for i in range(inputs)])
+        forces.append(get([0])[0])
+        fmu.doStep(k * period_s, period_s)
+    fmu.reset()
+    return forces + [get([1000])[0]]
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+@pytest.mark.parametrize("spec", ["state", "lti"])
+def test_fmi_reset_returns_an_instance_to_how_it_was_instantiated(spec, fmi, tmp_path):
+    """fmi2Reset / fmi3Reset (one C function for both APIs): after a run (at another mass),
+    the instance reports the default mass and a second run repeats the first force for force
+    (the lti's filter state starts at rest again)."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi3 import FMU3Slave
+
+    controller = paper_gains("state") if spec == "state" else _lti()
+    out = export_fmu(controller, tmp_path / "r.fmu", binary=True, fmi_version=fmi)
+    md = read_model_description(str(out.path))
+    fmu = (FMU3Slave if fmi == 3 else FMU2Slave)(
+        guid=md.guid if fmi == 2 else md.instantiationToken, modelIdentifier=out.model_identifier,
+        unzipDirectory=extract(str(out.path), unzipdir=str(tmp_path / "unzipped")),
+        instanceName="reset")
+    fmu.instantiate()
+    mass = 300.0 if spec == "state" else None
+    period = out.law.period_s or 1e-3
+    try:
+        first = _reset_run(fmu, fmi == 3, out.law.inputs, mass, period)
+        second = _reset_run(fmu, fmi == 3, out.law.inputs, mass, period)
+    finally:
+        fmu.terminate()
+        fmu.freeInstance()
+    assert first[-1] == second[-1] == out.law.default_mass_kg != mass
+    assert first[:-1] == second[:-1] and len(set(first[:-1])) > 1
