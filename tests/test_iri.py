@@ -47,7 +47,9 @@ SIX_DIGITS = 1e-6
 # (test_the_printed_pr1_disagrees_with_the_printed_st). PR(1) is that difference of numbers
 # near 1, so round-off in the 7th digit of ST is 1e-5 of PR(1): the size of a single-precision
 # computation's error (ST by Taylor series and A^-1 in numpy float32: PR(1) off by -3.1e-7 at
-# 0.25 m, -1.7e-7 at 0.1 m). Our ST and PR are the exact ZOH to 1e-11 (60-digit Taylor series).
+# 0.25 m, -1.7e-7 at 0.1 m). Our ST and PR are the exact ZOH to 1e-11 (60-digit Taylor series);
+# michalsorel/iri's method 0 computes them in double precision (the printed table only in a
+# comment) and gets our PR(1) to 1e-13, while rroad hard-codes the printed digits.
 EXACT_ZOH_RTOL = 1e-11
 
 # michalsorel/iri python/iri.py (MIT; Sroubek, Sorel, Zak, IJPRT 2021), run unmodified on
