@@ -3,7 +3,8 @@ H-inf of the road velocities at every wheel to the strut-top accelerations, spec
 abscissa and delay margin, per loop (a load case as the suite simulates it, or the sprung
 body scaled so that the corners span their design range) and delay, with designer.exact's
 machinery (characteristic roots, delay margin by the pencil sweep, the H-inf sweep band and
-its peak refinement).
+its peak refinement); and the frequency response from the road velocities to each corner's
+performance outputs (`corner_frequency_response`, what `validate frf` measures on a whole car).
 
 A full car's road warp is an integrator of the road velocities that no force reaches (a
 rigid body cannot follow a twisted road; designer.whole_car_lmi): its characteristic
@@ -22,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from designer.errors import CertificateError
+from designer.errors import CertificateError, ParameterError
 from designer.exact import (
     CERT_RTOL,
     PEAK_XTOL,
@@ -98,6 +99,35 @@ def hinf(v: Vertex, delay_s: float) -> tuple[float, float]:
         if -res.fun > best[0]:
             best = (float(-res.fun), float(res.x))
     return best
+
+
+# Each corner's performance outputs of `corner_frequency_response`, in order: the strut-top
+# vertical acceleration z1 [(m/s^2)/(m/s)], the strut deflection x1 and the tyre deflection x2
+# [m/(m/s)] (the quarter car's, validate.scenarios.frf.OUTPUTS).
+CORNER_OUTPUTS = ("sprung_accel", "suspension_deflection", "tyre_deflection")
+
+
+def corner_frequency_response(v: Vertex, delay_s: float, omega_rad_per_s,
+                              road_weights: Sequence[float] | None = None) -> np.ndarray:
+    """G(j omega) of the loop `v` at `delay_s` [s] from the road velocity at every wheel to
+    each corner's CORNER_OUTPUTS, by designer.exact.frequency_response_matrix: shape
+    (k, n_c, 3, n_c) for omega (k,) [rad/s]; with `road_weights` (n_c,) (each wheel's share of
+    one road velocity, a four-post rig's pattern) (k, n_c, 3). Finite at every omega > 0, a
+    full car's warp integrator included (module doc)."""
+    p = v.plant
+    n_c, n = p.n_corners, p.A.shape[0]
+    C = np.concatenate([p.C1, p.Cx[:, 0], p.Cx[:, 1]])
+    C_d = np.concatenate([p.D12 @ v.F, np.zeros((2 * n_c, n))])
+    G = frequency_response_matrix(p.A, p.B1, C, p.B2 @ v.F, C_d, delay_s,
+                                  np.atleast_1d(np.asarray(omega_rad_per_s, dtype=float)))
+    G = G.reshape(G.shape[0], len(CORNER_OUTPUTS), n_c, n_c).transpose(0, 2, 1, 3)
+    if road_weights is None:
+        return G
+    weights = np.asarray(road_weights, dtype=float)
+    if weights.shape != (n_c,):
+        raise ParameterError(f"road_weights must have one weight per corner ({n_c}), got "
+                             f"shape {weights.shape}")
+    return G @ weights
 
 
 def exact_whole_car(vertices: Sequence[Vertex], delay_s: Sequence[float]) -> WholeCarExact:

@@ -1,7 +1,12 @@
 """`validate frf`: the frequency response of the delayed loop, as a four-post rig measures it
 (a road-velocity sine per frequency, steady state), on MuJoCo and on the linear model beside
 designer.exact's analysis, and the sine at the exact H-inf peak replayed
-(validate.scenarios.frf). Writes frf.png/.pdf and frf.json to --out."""
+(validate.scenarios.frf). Writes frf.png/.pdf and frf.json to --out.
+
+A whole car (--vehicle paper-half-car, paper-full-car, a [whole_car] file) takes --load-case
+(default empty) and --post (the four-post pattern, default heave: every wheel in phase)
+instead of --mass: every corner's outputs beside designer.whole_car_exact and beside the
+corner's own quarter car; no H-inf replay."""
 
 from __future__ import annotations
 
@@ -22,6 +27,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         DEFAULT_LOW_HZ,
         DEFAULT_N_FREQUENCIES,
         DEFAULT_TIMESTEP_S,
+        POSTS,
     )
 
     p.add_argument("--out", type=Path, default=Path("report/frf"), metavar="DIR",
@@ -47,6 +53,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--timestep-s", type=float, default=DEFAULT_TIMESTEP_S, metavar="DT",
                    help=f"time step; every frequency also runs at DT/2 for the continuous-time "
                         f"limit (default {DEFAULT_TIMESTEP_S:g} s)")
+    whole = p.add_argument_group("a whole car (--vehicle paper-half-car, paper-full-car, ...)")
+    whole.add_argument("--load-case", default=None, metavar="NAME",
+                       help="a load case of the vehicle (default empty: nothing added)")
+    whole.add_argument("--post", choices=POSTS, default=None,
+                       help="the four-post pattern of the road velocity: heave every wheel in "
+                            "phase (default), pitch front against rear, roll left against "
+                            "right, warp one diagonal against the other (roll, warp: full car)")
 
 
 def frequencies_from_text(text: str | None) -> tuple[float, ...]:
@@ -83,9 +96,17 @@ def frequencies_from_text(text: str | None) -> tuple[float, ...]:
 
 def run(args: argparse.Namespace) -> int:
     """Check every input and the folder, measure, swap the folder in, print the findings."""
+    from validate.cli.whole_car import whole_car_from_args
     from validate.errors import ScenarioError
     from validate.scenarios.frf import FrfSweep, check_amplitude, run_frf
 
+    whole = whole_car_from_args(args)
+    if whole is not None:
+        return run_whole_car(args, whole)
+    for option, value in (("--load-case", args.load_case), ("--post", args.post)):
+        if value is not None and not (option == "--post" and value == "heave"):
+            raise InputError(f"{option} {value} needs a whole car (--vehicle paper-half-car, "
+                             f"paper-full-car, ...); a quarter car has one wheel")
     vehicle = options.vehicle_from_args(args)
     frequencies = frequencies_from_text(args.frequencies)
     selection = args.controller or "state"
@@ -120,6 +141,76 @@ def run(args: argparse.Namespace) -> int:
     cli.echo(summary(result, vehicle_name=vehicle.name))
     cli.echo(f"written {len(written)} files: {', '.join(str(args.out / p.name) for p in written)}")
     return EXIT_OK
+
+
+def run_whole_car(args: argparse.Namespace, car) -> int:
+    """`validate frf` on a whole car: check every input and the folder, measure every corner
+    on both models, swap the folder in, print the findings."""
+    import validate.cli.whole_car as whole_car
+    from validate.errors import ScenarioError
+    from validate.scenarios.frf import WholeCarFrfSweep, check_amplitude, run_whole_car_frf
+
+    if args.mass is not None:
+        raise InputError(f"--mass {args.mass:g}: a whole car's load case sets every corner's "
+                         f"mass (give --load-case)")
+    load_case = car.load_case(args.load_case)
+    frequencies = frequencies_from_text(args.frequencies)
+    args.controller = args.controller or "state"
+    swept = tuple(c for c in whole_car.controllers_from_args(args, car) if not c.is_passive)
+    if not swept:
+        raise InputError(f"validate frf has no controller on vehicle {car.name!r}: give "
+                         f"--gains FILE, or --allow-foreign-gains for the paper's gains")
+    delay_s = car.design.delay_bound_s if args.delay_ms is None else args.delay_ms * 1e-3
+    if not (math.isfinite(delay_s) and delay_s >= 0):
+        raise InputError(f"--delay-ms must be finite and >= 0, got {args.delay_ms!r}")
+    check_amplitude("--amplitude-m-per-s", args.amplitude_m_per_s)
+    try:
+        sweep = WholeCarFrfSweep(swept, car, load_case, float(delay_s), post=args.post or "heave",
+                                 frequencies_hz=frequencies,
+                                 amplitude_m_per_s=args.amplitude_m_per_s,
+                                 timestep_s=args.timestep_s)
+    except (ScenarioError, ValueError) as exc:
+        raise InputError(str(exc).splitlines()[0]) from None
+    files.check_output_folder("--out", args.out, command="validate frf",
+                              inputs=options.input_files(args))
+    for line in filter(None, (s.warning() for s in sweep.schedule)):
+        cli.warn(f"validate: warning: {line}")
+
+    from validate.present import figures as F
+    from validate.present.figures_frf import whole_car_frf_figure
+
+    result = run_whole_car_frf(sweep)
+    with files.staged_folder(args.out, command="validate frf") as folder:
+        written = F.save_figure(whole_car_frf_figure(result), folder, "frf")
+        written.append(files.write_json(folder / "frf.json",
+                                        {"vehicle": car.name, **result.to_json_dict()}))
+    cli.echo(whole_car_summary(result))
+    cli.echo(f"written {len(written)} files: {', '.join(str(args.out / p.name) for p in written)}")
+    return EXIT_OK
+
+
+def whole_car_summary(result) -> str:
+    """What `validate frf` prints for a whole car: per controller the worst differences of
+    both models against the exact analysis, and the whole car against its corners' quarter
+    cars."""
+    s = result.sweep
+    lines = [f"Frequency response on {s.car.name} ({s.load_case.name}), four-post {s.post} "
+             f"({', '.join(f'{c} {w:+g}' for c, w in zip(s.corners, s.weights, strict=True))}), "
+             f"delay {1e3 * s.delay_s:g} ms: {len(s.frequencies_hz)} frequencies "
+             f"{min(s.frequencies_hz):g}-{max(s.frequencies_hz):g} Hz, road velocity "
+             f"{s.amplitude_m_per_s:g} m/s (continuous-time limit of dt {s.timestep_s:g} s and "
+             f"dt/2)"]
+    for c in result.controllers:
+        ratio = c.whole_to_quarter()
+        lines.append(f"  {c.controller}: worst |measured/exact - 1| over corners, outputs and "
+                     f"frequencies: linear {c.worst_relative_difference('linear'):.2e}, MuJoCo "
+                     f"{c.worst_relative_difference('mujoco'):.2e} (at dt alone: linear "
+                     f"{c.worst_relative_difference('linear', raw=True):.2e}); transient "
+                     f"discarded {c.settle_s:.2f} s")
+        lines.append(f"  {c.controller}: whole car / each corner's quarter car (exact): "
+                     f"{ratio.min():.4f}-{ratio.max():.4f} (worst |ratio - 1| "
+                     f"{abs(ratio - 1).max():.2e})")
+    return "\n".join(lines)
 
 
 def summary(result, *, vehicle_name: str) -> str:
@@ -157,5 +248,8 @@ COMMAND = cli.Command(
                 "response of the delayed loop; the transient is discarded from the loop's "
                 "spectral abscissa, the gain taken over whole periods, and each frequency run "
                 "at DT and DT/2 for the continuous-time limit. The sine at the exact H-inf "
-                "peak is replayed on both models. Exit 0 done, 2 bad input, 3 the folder "
-                "could not be written.")
+                "peak is replayed on both models. A whole car (--vehicle paper-half-car, "
+                "paper-full-car, ...) runs on a four-post rig under --load-case with the posts "
+                "in the --post pattern, every corner beside the whole car's exact analysis and "
+                "its own quarter car. Exit 0 done, 2 bad input, 3 the folder could not be "
+                "written.")

@@ -41,3 +41,35 @@ def frf_figure(result: FrfResult, *, vehicle_name: str) -> Figure:
                    f"{1e3 * s.delay_s:g} ms (steady state, continuous-time limit of dt "
                    f"{s.timestep_s:g} s and dt/2)")
     return fig
+
+
+def whole_car_frf_figure(result: FrfResult) -> Figure:
+    """A whole car's |G(j 2 pi f)| from the posts' road velocity to each corner's outputs,
+    log-log: one row per controller and corner, one column per output; the whole car's exact
+    analysis as a line, the corner's own quarter car's as a dashed line, the measured gains of
+    the linear model and MuJoCo as markers."""
+    s = result.sweep
+    rows = [(c, k, corner) for c in result.controllers for k, corner in enumerate(c.corners)]
+    fig = Figure(figsize=(4.2 * len(OUTPUTS), 2.6 * len(rows) + 0.9), layout="constrained")
+    axes = fig.subplots(len(rows), len(OUTPUTS), squeeze=False)
+    for r, (c, k, corner) in enumerate(rows):
+        for j, o in enumerate(OUTPUTS):
+            ax = axes[r][j]
+            ax.loglog(c.dense_hz, c.quarter_dense[o][k], "--", color="tab:gray", linewidth=1.0,
+                      label="its quarter car, exact")
+            ax.loglog(c.dense_hz, c.exact_dense[o][k], "-", color="black", linewidth=1.2,
+                      label="whole car, exact")
+            ax.loglog(c.frequencies_hz, c.measured["linear"].gain[o][k], "o", mfc="none",
+                      color="tab:blue", label="linear model")
+            ax.loglog(c.frequencies_hz, c.measured["mujoco"].gain[o][k], "x", color="tab:red",
+                      label="MuJoCo")
+            ax.set_title(f"{c.controller}, {corner}: {OUTPUT_TITLES[o]}", fontsize=9)
+            ax.set_ylabel(f"gain [{OUTPUT_UNITS[o]}]", fontsize=8)
+            ax.set_xlabel("frequency [Hz]", fontsize=8)
+            ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].legend(fontsize=7)
+    _suptitle(fig, f"Frequency response on {s.car.name} ({s.load_case.name}): four-post "
+                   f"{s.post}, road velocity sine {s.amplitude_m_per_s:g} m/s per post, delay "
+                   f"{1e3 * s.delay_s:g} ms (steady state, continuous-time limit of dt "
+                   f"{s.timestep_s:g} s and dt/2)")
+    return fig

@@ -25,6 +25,20 @@ Steady state, honestly:
     one is the continuous-time limit by Richardson extrapolation, 2 G(dt/2) - G(dt) (measured:
     within 5e-5 of the exact gain on the linear model at dt = 1e-4 s); the gain at dt is kept
     as `raw`.
+
+The whole car (half or full, `WholeCarFrfSweep`): a four-post rig under a load case of the
+car. Every wheel's post moves with the same sine in road velocity, signed by the pattern
+`post` (POSTS): heave (all in phase, the default), pitch (front against rear), roll (left
+against right) and warp (the diagonals against each other), full car only for the last two.
+Each corner's controller is scheduled on that corner's mass (designer.vehicles.WholeCar.
+schedule) as in every whole-car run; both models run validate.sim.whole_car's loop, one
+frequency per rollout, at dt and dt/2 as above. Outputs per corner: the strut-top vertical
+acceleration z1 and the corner's x1 and x2, beside designer.whole_car_exact.
+corner_frequency_response of the same loop (static corner gains: the whole car's exact
+analysis is of those) and beside each corner's own quarter car (its mass, its wheel's input,
+its schedule; designer.exact): on a car that decouples (paper-full-car) they are equal. The
+transient is discarded from the spectral abscissa of the whole loop without the warp root
+(designer.whole_car_exact.homogeneous: the warp height is the road's, no transient).
 """
 
 from __future__ import annotations
@@ -36,6 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from designer.parameters import QuarterCar
+from designer.vehicles import LoadCase, WholeCar
 from validate.errors import ScenarioError
 from validate.sim import budget
 from validate.sim.controllers import ControlLaw, Controller
@@ -95,6 +110,57 @@ def check_frequencies(name: str, frequencies_hz: Sequence[float]) -> tuple[float
     return freqs
 
 
+def _check_sweep(sweep) -> None:
+    """What both sweeps check before any run (ScenarioError): the time step, the frequencies
+    (stored as a tuple) below an eighth of the Nyquist rate, the amplitude, at least one
+    controller, the delay in whole steps of dt and dt/2, and each controller's rollouts within
+    the budget (its settle time from a stable loop)."""
+    from mjcf.quarter_car import check_timestep
+
+    check_timestep(sweep.timestep_s)
+    freqs = check_frequencies("frequencies_hz", sweep.frequencies_hz)
+    nyquist = 0.5 / sweep.timestep_s
+    if max(freqs) * 8 > nyquist:
+        raise ScenarioError(f"frequency {max(freqs):g} Hz is above an eighth of the Nyquist "
+                            f"rate {nyquist:g} Hz of time steps of {sweep.timestep_s:g} s")
+    object.__setattr__(sweep, "frequencies_hz", freqs)
+    check_amplitude("amplitude_m_per_s", sweep.amplitude_m_per_s)
+    if not sweep.controllers:
+        raise ScenarioError("an FRF needs at least one controller")
+    for dt in (sweep.timestep_s, sweep.timestep_s / 2):
+        try:
+            delay_steps(sweep.delay_s, dt)
+        except ScenarioError:
+            raise ScenarioError(f"delay {1e3 * sweep.delay_s:g} ms must be within the cap and "
+                                f"whole steps of {sweep.timestep_s:g} s and of its half "
+                                f"{dt:g} s") from None
+    for c in sweep.controllers:
+        settle = sweep.settle_s(c)
+        budget.check_steps(f"the FRF of {c.name}", settle + 2 * max(MEASURE_S, 1 / min(freqs)),
+                           sweep.timestep_s / 2)
+
+
+def settle_from_abscissa(sigma: float, what: str, delay_s: float) -> float:
+    """ln(1/SETTLE_FRACTION)/|sigma| [s] for a loop of spectral abscissa sigma [1/s];
+    ScenarioError naming `what` if the loop is not stable (no steady state)."""
+    if not sigma < 0:
+        raise ScenarioError(f"{what} is not stable at the delay {1e3 * delay_s:g} ms (spectral "
+                            f"abscissa {sigma:.3g} 1/s): no steady state")
+    return math.log(1.0 / SETTLE_FRACTION) / -sigma
+
+
+def _windows(period: int, dt: float, settle_s: float) -> tuple[int, int]:
+    """(first step, steps) of the steady-state window of a period of `period` steps of dt:
+    after settle_s rounded up to whole periods, whole periods of at least MEASURE_S."""
+    return (math.ceil(settle_s / (period * dt)) * period,
+            max(1, math.ceil(MEASURE_S / (period * dt))) * period)
+
+
+def _gain(series: np.ndarray, fourier: np.ndarray, window: slice, w: complex) -> float:
+    """|the Fourier coefficient of `series` over `window` / that of the input, w|."""
+    return abs(np.sum(series[window] * fourier) / w)
+
+
 def period_steps(frequency_hz: float, timestep_s: float) -> int:
     """The whole number of steps of one period nearest 1/(f dt) (at least 4)."""
     return max(4, int(round(1.0 / (frequency_hz * timestep_s))))
@@ -116,29 +182,7 @@ class FrfSweep:
     timestep_s: float = DEFAULT_TIMESTEP_S
 
     def __post_init__(self) -> None:
-        from mjcf.quarter_car import check_timestep
-
-        check_timestep(self.timestep_s)
-        freqs = check_frequencies("frequencies_hz", self.frequencies_hz)
-        nyquist = 0.5 / self.timestep_s
-        if max(freqs) * 8 > nyquist:
-            raise ScenarioError(f"frequency {max(freqs):g} Hz is above an eighth of the Nyquist "
-                                f"rate {nyquist:g} Hz of time steps of {self.timestep_s:g} s")
-        object.__setattr__(self, "frequencies_hz", freqs)
-        check_amplitude("amplitude_m_per_s", self.amplitude_m_per_s)
-        if not self.controllers:
-            raise ScenarioError("an FRF needs at least one controller")
-        for dt in (self.timestep_s, self.timestep_s / 2):
-            try:
-                delay_steps(self.delay_s, dt)
-            except ScenarioError:
-                raise ScenarioError(f"delay {1e3 * self.delay_s:g} ms must be within the cap and "
-                                    f"whole steps of {self.timestep_s:g} s and of its half "
-                                    f"{dt:g} s") from None
-        for c in self.controllers:
-            settle = self.settle_s(c)
-            budget.check_steps(f"the FRF of {c.name}", settle + 2 * max(MEASURE_S, 1 / min(freqs)),
-                               self.timestep_s / 2)
+        _check_sweep(self)
 
     def loop(self, controller: Controller):
         """The delayed loop (designer.controllers.DelayedLoop) at the mass, or None."""
@@ -156,12 +200,9 @@ class FrfSweep:
         if loop is None:
             raise ScenarioError(f"controller {controller.name!r} has no continuous-time loop: "
                                 f"its settling time cannot be bounded")
-        sigma = spectral_abscissa(loop.A, loop.A_d, self.delay_s)
-        if not sigma < 0:
-            raise ScenarioError(f"{controller.name} at {self.sprung_mass_kg:g} kg is not stable at "
-                                f"the delay {1e3 * self.delay_s:g} ms (spectral abscissa "
-                                f"{sigma:.3g} 1/s): no steady state")
-        return math.log(1.0 / SETTLE_FRACTION) / -sigma
+        return settle_from_abscissa(spectral_abscissa(loop.A, loop.A_d, self.delay_s),
+                                    f"{controller.name} at {self.sprung_mass_kg:g} kg",
+                                    self.delay_s)
 
     def to_json_dict(self) -> dict:
         return {"controllers": [c.name for c in self.controllers],
@@ -190,8 +231,9 @@ def exact_gains(loop, delay_s: float, frequencies_hz: Sequence[float]) -> dict[s
 
 @dataclass(frozen=True)
 class Measured:
-    """Per output (OUTPUTS) the gain at each frequency on one model: `raw` at dt, `gain` the
-    continuous-time limit 2 G(dt/2) - G(dt) (module docstring)."""
+    """Per output (OUTPUTS) the gain at each frequency on one model, (k,) for the quarter car
+    and (n_c, k) per corner for a whole car: `raw` at dt, `gain` the continuous-time limit
+    2 G(dt/2) - G(dt) (module docstring)."""
 
     raw: dict[str, np.ndarray]
     gain: dict[str, np.ndarray]
@@ -225,8 +267,7 @@ def measure(controller: Controller, car: QuarterCar, *, sprung_mass_kg: float, d
     for scale in (1, 2):
         dt = timestep_s / scale
         per = [p * scale for p in periods]
-        starts = [math.ceil(settle_s / (p * dt)) * p for p in per]
-        windows = [max(1, math.ceil(MEASURE_S / (p * dt))) * p for p in per]
+        starts, windows = zip(*(_windows(p, dt, settle_s) for p in per), strict=True)
         roads = _sine_roads(run_hz, amplitude_m_per_s, dt, starts, windows)
         nsim, d = len(roads), delay_steps(delay_s, dt)
         law = ControlLaw([controller] * nsim, [sprung_mass_kg] * nsim, timestep_s=dt)
@@ -249,7 +290,7 @@ def measure(controller: Controller, car: QuarterCar, *, sprung_mass_kg: float, d
                           "suspension_deflection_m": r.state[i, :, 0],
                           "tyre_deflection_m": r.state[i, :, 1]}
                 for o in OUTPUTS:
-                    out[o][i] = abs(np.sum(series[o][window] * e) / w)
+                    out[o][i] = _gain(series[o], e, window, w)
             raw[scale][model] = out
     measured = {m: Measured(raw[1][m], {o: 2 * raw[2][m][o] - raw[1][m][o] for o in OUTPUTS})
                 for m in MODELS}
@@ -311,10 +352,11 @@ class HinfReplay:
 
 @dataclass(frozen=True)
 class FrfResult:
-    """What `run_frf` measured: the sweep, one ControllerFrf per controller and the H-inf
-    replays (one per controller with a continuous-time loop and a finite peak)."""
+    """What `run_frf` (or `run_whole_car_frf`) measured: the sweep, one ControllerFrf (or
+    WholeCarControllerFrf) per controller and the H-inf replays (one per controller with a
+    continuous-time loop and a finite peak; none on a whole car)."""
 
-    sweep: FrfSweep
+    sweep: FrfSweep | WholeCarFrfSweep
     controllers: tuple[ControllerFrf, ...]
     replays: tuple[HinfReplay, ...]
 
@@ -367,3 +409,215 @@ def run_frf(sweep: FrfSweep, *, replay: bool = True) -> FrfResult:
                 replays.append(r)
     return FrfResult(sweep, tuple(out), tuple(replays))
 
+
+
+# -- the whole car ----------------------------------------------------------------------------
+
+# Four-post patterns: each wheel's sign of the one road velocity, by the wheel's axle and side
+# (a half car's wheels are on the left). Roll and warp need a full car.
+POSTS = ("heave", "pitch", "roll", "warp")
+FULL_CAR_POSTS = ("roll", "warp")
+
+
+def post_weights(corners: Sequence[str], post: str) -> np.ndarray:
+    """Each wheel's sign (+1, -1) of the road velocity for `post` (POSTS): heave all in phase,
+    pitch front against rear, roll left against right, warp front-left and rear-right against
+    the other diagonal; ScenarioError for an unknown post or roll/warp on a half car."""
+    from validate.sim.two_track import wheel_side
+
+    if post not in POSTS:
+        raise ScenarioError(f"post must be one of {', '.join(POSTS)}, got {post!r}")
+    if post in FULL_CAR_POSTS and len(corners) != 4:
+        raise ScenarioError(f"post {post!r} needs a full car (left and right wheels), the car has "
+                            f"{', '.join(corners)}")
+    front = np.array([1.0 if c.startswith("front") else -1.0 for c in corners])
+    left = np.array([1.0 if wheel_side(c) == "left" else -1.0 for c in corners])
+    return {"heave": np.ones(len(corners)), "pitch": front, "roll": left,
+            "warp": front * left}[post]
+
+
+@dataclass(frozen=True)
+class WholeCarFrfSweep:
+    """What to run on a whole car (module docstring): the controllers (static corner gains),
+    the car (designer.vehicles.WholeCar) carrying `load_case`, the four-post pattern `post`,
+    the constant delay [s], the frequencies asked for [Hz], the road-velocity amplitude [m/s]
+    of every post and the time step [s] (and its half)."""
+
+    controllers: tuple[Controller, ...]
+    car: WholeCar
+    load_case: LoadCase
+    delay_s: float
+    post: str = "heave"
+    frequencies_hz: tuple[float, ...] = default_frequencies_hz()
+    amplitude_m_per_s: float = DEFAULT_AMPLITUDE_M_PER_S
+    timestep_s: float = DEFAULT_TIMESTEP_S
+
+    def __post_init__(self) -> None:
+        from designer.gains import Gains
+
+        post_weights(self.car.corners, self.post)
+        for c in self.controllers:
+            if not isinstance(c.spec, Gains):
+                raise ScenarioError(f"controller {c.name!r}: a whole car's FRF takes static corner "
+                                    f"gains (designer.whole_car_exact analyses those)")
+        _check_sweep(self)
+
+    @property
+    def corners(self) -> tuple[str, ...]:
+        return self.car.corners
+
+    @property
+    def weights(self) -> np.ndarray:
+        return post_weights(self.car.corners, self.post)
+
+    @property
+    def schedule(self):
+        """Each corner's CornerSchedule (designer.vehicles.WholeCar.schedule)."""
+        return self.car.schedule(self.load_case)
+
+    def vertex(self, controller: Controller):
+        """The whole car's delayed loop (designer.whole_car_lmi.Vertex) as it is simulated."""
+        from designer.whole_car_lmi import load_case_vertex
+
+        return load_case_vertex(self.car, controller.spec, self.load_case)
+
+    def quarter_loops(self, controller: Controller) -> list:
+        """Each corner's quarter car loop: its static mass, scheduled as the corner is."""
+        from designer.controllers import delayed_loop
+
+        return [delayed_loop(controller.spec, self.car.corner_quarter_car(s.corner, self.load_case),
+                             s.scheduled_mass_kg) for s in self.schedule]
+
+    def settle_s(self, controller: Controller) -> float:
+        """The transient discarded [s] (module docstring); ScenarioError if not stable."""
+        from designer.exact import spectral_abscissa
+        from designer.whole_car_exact import homogeneous
+
+        A, A_d = homogeneous(self.vertex(controller))
+        return settle_from_abscissa(spectral_abscissa(A, A_d, self.delay_s),
+                                    f"{controller.name} on {self.car.name} "
+                                    f"({self.load_case.name})", self.delay_s)
+
+    def to_json_dict(self) -> dict:
+        return {"controllers": [c.name for c in self.controllers], "vehicle": self.car.name,
+                "load_case": self.load_case.name, "post": self.post,
+                "post_weights": dict(zip(self.corners, self.weights.tolist(), strict=True)),
+                "schedule": [s.to_json_dict() for s in self.schedule],
+                "delay_s": self.delay_s, "frequencies_asked_hz": list(self.frequencies_hz),
+                "amplitude_m_per_s": self.amplitude_m_per_s, "timestep_s": self.timestep_s,
+                "settle_fraction": SETTLE_FRACTION, "measure_s": MEASURE_S,
+                "outputs": {o: OUTPUT_UNITS[o] for o in OUTPUTS}}
+
+
+def whole_car_exact_gains(vertex, weights: np.ndarray, delay_s: float,
+                          frequencies_hz: Sequence[float]) -> dict[str, np.ndarray]:
+    """|G(j omega)| (n_c, k) from the post's road velocity to each corner's OUTPUTS
+    (designer.whole_car_exact.corner_frequency_response)."""
+    from designer.whole_car_exact import corner_frequency_response
+
+    G = corner_frequency_response(vertex, delay_s, 2 * np.pi * np.asarray(frequencies_hz),
+                                  weights)
+    return {o: np.abs(G[:, :, i]).T for i, o in enumerate(OUTPUTS)}
+
+
+def quarter_car_exact_gains(loops: Sequence, delay_s: float,
+                            frequencies_hz: Sequence[float]) -> dict[str, np.ndarray]:
+    """|G(j omega)| (n_c, k) of each corner's quarter car loop (`exact_gains`): its own wheel
+    driven by the road velocity (a post's sign does not change a gain)."""
+    per = [exact_gains(loop, delay_s, frequencies_hz) for loop in loops]
+    return {o: np.array([g[o] for g in per]) for o in OUTPUTS}
+
+
+def measure_whole_car(sweep: WholeCarFrfSweep, controller: Controller, settle_s: float
+                      ) -> tuple[tuple[float, ...], dict[str, Measured]]:
+    """(the frequencies run [Hz], {model: Measured} of (n_c, k) gains): each frequency moved
+    to whole steps per period, one rollout per frequency, model and step (dt, dt/2)."""
+    from mjcf.whole_car import build_model
+    from validate.errors import DivergedError
+    from validate.sim.two_track import SampledTwoTrack
+    from validate.sim.whole_car import corner_law, linear_model, rollout_linear, rollout_mujoco
+
+    car, load_case, weights = sweep.car, sweep.load_case, sweep.weights
+    n_c = len(sweep.corners)
+    periods = [period_steps(f, sweep.timestep_s) for f in sweep.frequencies_hz]
+    run_hz = tuple(1.0 / (p * sweep.timestep_s) for p in periods)
+    twin = linear_model(car.loaded(load_case))
+    raw: dict[int, dict[str, dict[str, np.ndarray]]] = {}
+    for scale in (1, 2):
+        dt = sweep.timestep_s / scale
+        d = delay_steps(sweep.delay_s, dt)
+        models = {"linear": twin, "mujoco": build_model(car, load_case, timestep_s=dt)}
+        raw[scale] = {m: {o: np.empty((n_c, len(run_hz))) for o in OUTPUTS} for m in MODELS}
+        for i, (f, p) in enumerate(zip(run_hz, periods, strict=True)):
+            start, steps = _windows(p * scale, dt, settle_s)
+            (road,) = _sine_roads((f,), sweep.amplitude_m_per_s, dt, [start], [steps])
+            posts = SampledTwoTrack(sweep.corners, road.time_s,
+                                    np.outer(weights, road.displacement_m),
+                                    np.outer(weights, road.velocity_m_per_s),
+                                    np.zeros((n_c, road.time_s.size)), dt,
+                                    name=f"four-post {sweep.post} {f:g} Hz")
+            window = slice(start, start + steps)
+            e = np.exp(-2j * np.pi * f * road.time_s[window])
+            w = np.sum(road.velocity_m_per_s[window] * e)
+            for m in MODELS:
+                law = corner_law(controller, sweep.schedule, timestep_s=dt)
+                rollout = rollout_linear if m == "linear" else rollout_mujoco
+                try:
+                    t = rollout(models[m], law, posts, delay_steps=d, controller=controller.name)
+                except DivergedError as exc:
+                    raise ScenarioError(f"the FRF of {controller.name} diverged on {m} at "
+                                        f"{f:g} Hz: {str(exc).splitlines()[0]}") from None
+                series = {"sprung_accel_m_per_s2": t.corner_sprung_accel_m_per_s2,
+                          "suspension_deflection_m": t.corner_state[:, :, 0],
+                          "tyre_deflection_m": t.corner_state[:, :, 1]}
+                for o in OUTPUTS:
+                    for c in range(n_c):
+                        raw[scale][m][o][c, i] = _gain(series[o][:, c], e, window, w)
+    measured = {m: Measured(raw[1][m], {o: 2 * raw[2][m][o] - raw[1][m][o] for o in OUTPUTS})
+                for m in MODELS}
+    return run_hz, measured
+
+
+@dataclass(frozen=True)
+class WholeCarControllerFrf(ControllerFrf):
+    """One controller on a whole car: ControllerFrf's fields with (n_c, k) arrays per output
+    (rows in `corners` order), and each corner's quarter car's exact gains (`quarter`, and on
+    dense_hz `quarter_dense`)."""
+
+    corners: tuple[str, ...] = ()
+    quarter: dict[str, np.ndarray] | None = None
+    quarter_dense: dict[str, np.ndarray] | None = None
+
+    def whole_to_quarter(self, which: str = "exact") -> np.ndarray:
+        """whole / quarter car gain per output, corner and frequency (3, n_c, k) of the exact
+        analysis ("exact") or of a model's measured gain ("linear", "mujoco")."""
+        whole = self.exact if which == "exact" else self.measured[which].gain
+        return np.array([whole[o] / self.quarter[o] for o in OUTPUTS])
+
+    def to_json_dict(self) -> dict:
+        out = super().to_json_dict()
+        ratio = self.whole_to_quarter()
+        out.update({"corners": list(self.corners),
+                    "quarter_car_exact": {o: v.tolist() for o, v in self.quarter.items()},
+                    "whole_to_quarter_car_exact": {
+                        "min": float(ratio.min()), "max": float(ratio.max()),
+                        "worst_relative_difference": float(np.max(np.abs(ratio - 1)))}})
+        return out
+
+
+def run_whole_car_frf(sweep: WholeCarFrfSweep) -> FrfResult:
+    """Every controller's FRF on the whole car (module docstring); no H-inf replay (the
+    whole car's peak is in a direction of the four road inputs, not a post pattern)."""
+    out = []
+    for c in sweep.controllers:
+        settle = sweep.settle_s(c)
+        run_hz, measured = measure_whole_car(sweep, c, settle)
+        vertex, quarters = sweep.vertex(c), sweep.quarter_loops(c)
+        dense = tuple(float(f) for f in np.geomspace(min(run_hz), max(run_hz), DENSE_POINTS))
+        out.append(WholeCarControllerFrf(
+            c.name, run_hz, settle, measured,
+            whole_car_exact_gains(vertex, sweep.weights, sweep.delay_s, run_hz), dense,
+            whole_car_exact_gains(vertex, sweep.weights, sweep.delay_s, dense),
+            corners=sweep.corners, quarter=quarter_car_exact_gains(quarters, sweep.delay_s, run_hz),
+            quarter_dense=quarter_car_exact_gains(quarters, sweep.delay_s, dense)))
+    return FrfResult(sweep, tuple(out), ())
