@@ -193,7 +193,8 @@ def test_a_symlinked_output_is_written_through_and_stays_a_link(tmp_path, capsys
     link = tmp_path / "results.json"
     link.symlink_to(target)
     code, _, _ = run("validate", ["bump", "--mass", "256", "--controller", "passive",
-                                  "--no-recording", "--json", str(link)], capsys)
+                                  "--timestep-s", "1e-3", "--no-recording", "--json", str(link)],
+                     capsys)
     assert code == EXIT_OK
     assert link.is_symlink() and os.readlink(link) == str(target)
     assert json.loads(target.read_text())["mass_kg"] == 256.0
@@ -204,8 +205,10 @@ def test_a_symlinked_output_is_written_through_and_stays_a_link(tmp_path, capsys
 
 
 def test_a_full_disk_after_the_work_is_exit_3_with_no_partial_file(full_disk_dir, capsys):
+    # (at 1 ms steps the passive bump's recording is still over 1 MB)
     code, out, err = run("validate", ["bump", "--mass", "256", "--controller", "passive",
-                                      "--json", str(full_disk_dir / "r.json"), "--recording",
+                                      "--timestep-s", "1e-3", "--json",
+                                      str(full_disk_dir / "r.json"), "--recording",
                                       str(full_disk_dir / "r.rrd")], capsys)
     assert code == EXIT_WRITE_FAILED and code != EXIT_VERDICT
     last = err.strip().splitlines()[-1]
@@ -219,9 +222,10 @@ def test_a_full_disk_after_the_work_is_exit_3_with_no_partial_file(full_disk_dir
 def test_a_folder_removed_during_the_work_is_exit_3(tmp_path):
     out = tmp_path / "out"
     out.mkdir()
-    proc = subprocess.Popen([str(BIN / "validate"), "bump", "--mass", "256", "--no-recording",
-                             "--json", str(out / "r.json")], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    # passive only: its 30000 steps on both models leave time to remove the folder mid-run
+    proc = subprocess.Popen([str(BIN / "validate"), "bump", "--mass", "256", "--controller",
+                             "passive", "--no-recording", "--json", str(out / "r.json")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     first = proc.stderr.readline()  # the first progress line: the simulation has started
     assert "passive" in first, first
     shutil.rmtree(out)
@@ -233,8 +237,9 @@ def test_a_folder_removed_during_the_work_is_exit_3(tmp_path):
 
 def test_a_broken_or_closed_stdout_loses_no_file_and_prints_no_traceback(tmp_path):
     result = tmp_path / "r.json"
-    command = (f"{BIN / 'validate'} bump --mass 256 --no-recording --json {result} | head -1; "
-               f"exit ${{PIPESTATUS[0]}}")
+    # a coarse passive bump: the output, not the numbers, is under test
+    command = (f"{BIN / 'validate'} bump --mass 256 --controller passive --timestep-s 1e-3 "
+               f"--no-recording --json {result} | head -1; exit ${{PIPESTATUS[0]}}")
     done = subprocess.run(["bash", "-c", command], capture_output=True, text=True, timeout=120)
     assert done.returncode == EXIT_OK, done.stderr
     assert done.stdout.startswith("Vehicle paper-table-1") and len(done.stdout.splitlines()) == 1
@@ -242,7 +247,8 @@ def test_a_broken_or_closed_stdout_loses_no_file_and_prints_no_traceback(tmp_pat
     assert json.loads(result.read_text())["mass_kg"] == 256.0
     result.unlink()
     done = subprocess.run(["bash", "-c", f"{BIN / 'validate'} bump --mass 256 --controller "
-                                         f"passive --no-recording --json {result} >&-"],
+                                         f"passive --timestep-s 1e-3 --no-recording "
+                                         f"--json {result} >&-"],
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == EXIT_OK and "Traceback" not in done.stderr, done.stderr
     assert json.loads(result.read_text())["mass_kg"] == 256.0
@@ -433,8 +439,9 @@ def test_a_model_mujoco_refuses_is_exit_2_in_one_line(capsys):
 @pytest.mark.parametrize("workers", ["1", "2"])
 def test_any_number_of_ctrl_c_during_design_writes_the_best_gains_once(workers, tmp_path):
     out = tmp_path / "g.json"
+    # population 4: the smallest that gives each of 2 workers work (4 LMI solves a generation)
     proc = subprocess.Popen([str(BIN / "designer"), "design", "--method", "ga", "--population",
-                             "8", "--generations", "100000", "--workers", workers, "--out",
+                             "4", "--generations", "100000", "--workers", workers, "--out",
                              str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = proc.stderr.readline()
     assert line.startswith("[   1/"), line  # the first generation is done
