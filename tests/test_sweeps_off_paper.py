@@ -194,15 +194,20 @@ def test_masses_are_coloured_by_rank_and_the_envelope_title_fits_its_figure(suv)
 
 
 def test_jitter_sweeps_the_users_controllers_on_the_vehicles_grid(suv):
+    """At the smoke size (the structure of the sweep: its controllers, masses, grid and
+    text; the reduced sweep, its figure and its numbers on the paper's car are
+    tests/test_beyond_the_loop_cli.py's)."""
     out = suv["root"] / "jitter"
     code, printed = _main(["jitter", "--vehicle", suv["vehicle"], "--gains", suv["state"],
-                           "--python-controller", suv["python"], "--reduced", "--out", str(out)])
+                           "--python-controller", suv["python"], "--smoke", "--out", str(out)])
     assert code == EXIT_OK, printed
+    assert "a smoke-size run draws no figure" in printed
+    assert sorted(p.name for p in out.iterdir()) == ["jitter.json", "jitter.md", "manifest.json"]
     doc = json.loads((out / "jitter.json").read_text())
     assert doc["sweep"]["designs"] == ["suv-state", "skyhook-py"]  # each named by its file
-    assert doc["sweep"]["sprung_masses_kg"] == [400.0, 520.0]
-    # 0 to 8 bounds (280 ms) in steps of the bound, each whole steps of 1 ms
-    assert doc["sweep"]["amplitudes_s"] == [round(0.035 * i, 12) for i in range(9)]
+    assert doc["sweep"]["sprung_masses_kg"] == [400.0, 520.0] and doc["sweep"]["smoke"]
+    # 0 to 8 bounds (280 ms) in steps of two bounds, each whole steps of 1 ms
+    assert doc["sweep"]["amplitudes_s"] == [round(0.07 * i, 12) for i in range(5)]
     margins = {(m["design"], m["sprung_mass_kg"]): m["margin_s"]
                for m in doc["constant_delay_margin_s"]}
     assert margins[("suv-state", 400.0)] > 0.035 and margins[("skyhook-py", 400.0)] is None
@@ -211,6 +216,7 @@ def test_jitter_sweeps_the_users_controllers_on_the_vehicles_grid(suv):
     assert "paper's designs" not in md and "published gains" not in md
     assert "## suv-state\n" in md and "## skyhook-py\n" in md
     assert "none: not a linear loop" in md
+    assert "its numbers are not for conclusions" in md and "## Figure" not in md
 
 
 def test_jitter_without_a_controller_for_another_car_is_one_line(suv, capsys, tmp_path):

@@ -27,6 +27,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "sinusoid and random delay, amplitudes 0-8 delay bounds in steps of "
                         "the bound (paper: 0-400 ms in 50 ms), one road (for CI; the full "
                         "sweep of the paper's two designs takes 5-8 minutes on 2 cores)")
+    p.add_argument("--smoke", action="store_true",
+                   help="a smoke-size run, smaller than --reduced, to check that the sweep "
+                        "runs on a vehicle and its controllers: the range's end masses, the "
+                        "slow random delay and the constant one, amplitudes 0-8 bounds in "
+                        "steps of two bounds, one road, no figure; its numbers are not for "
+                        "conclusions (jitter.md says so)")
     options.add_strict_argument(p, help="exit 1 when a design breaks a hard limit or stability "
                                         "at a point inside its time-varying certificate; "
                                         "without it these are in the verdict line and the exit "
@@ -56,7 +62,8 @@ def run(args: argparse.Namespace) -> int:
 
     vehicle = options.vehicle_from_args(args)
     controllers, note = controllers_from_args(args, vehicle)
-    sweep = jitter_sweep(vehicle, controllers=controllers, reduced=args.reduced)
+    sweep = jitter_sweep(vehicle, controllers=controllers, reduced=args.reduced,
+                         smoke=args.smoke)
     files.check_output_folder("--out", args.out, command="validate jitter",
                               inputs=options.input_files(args))
 
@@ -67,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
     with files.staged_folder(args.out, command="validate jitter") as folder:
         written = write_jitter(result, folder, vehicle_name=vehicle.name, note=note)
     cli.echo(text.jitter_summary(result, vehicle_name=vehicle.name, note=note))
-    cli.echo(f"written {len(written)} files (figure, JSON); the tables and findings:")
+    what = "JSON; a smoke-size run draws no figure" if args.smoke else "figure, JSON"
+    cli.echo(f"written {len(written)} files ({what}); the tables and findings:")
     cli.echo(f"  {options.shown_path(args.out / 'jitter.md')}")
     return options.print_verdict(result, strict=args.strict)
 

@@ -110,11 +110,13 @@ def write_compare(result: CompareResult, out_dir: str | os.PathLike, *, versions
 
 def write_jitter(result, out_dir: str | os.PathLike, *, vehicle_name: str,
                  note: str | None = None) -> list[Path]:
-    """jitter.png/.pdf, jitter.md and jitter.json under out_dir (a folder being built)."""
+    """jitter.png/.pdf (none in a smoke-size run), jitter.md and jitter.json under out_dir (a
+    folder being built)."""
     out_dir = Path(out_dir)
-    written = F.save_figure(F.jitter_figure(result), out_dir, "jitter")
+    smoke = result.sweep.smoke
+    written = [] if smoke else F.save_figure(F.jitter_figure(result), out_dir, "jitter")
     written.append(files.write_text(out_dir / "jitter.md", jitter_markdown(
-        result, vehicle_name=vehicle_name, figure="jitter.png", note=note)))
+        result, vehicle_name=vehicle_name, figure=None if smoke else "jitter.png", note=note)))
     written.append(files.write_json(out_dir / "jitter.json", jitter_json(
         result, vehicle_name=vehicle_name, note=note)))
     return written

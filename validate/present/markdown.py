@@ -722,10 +722,12 @@ def jitter_headline(result, *, vehicle_name: str) -> list[str]:
     return lines
 
 
-def jitter_markdown(result, *, vehicle_name: str, figure: str, note: str | None = None) -> str:
+def jitter_markdown(result, *, vehicle_name: str, figure: str | None,
+                    note: str | None = None) -> str:
     """jitter.md: per design a table of every (mass, jitter kind, rate): the first failing
     amplitude and its reason, the largest delay applied there, the exact constant-delay margin
-    beside it, and the amplitude from which the RMS ratio to passive is no better than 1."""
+    beside it, and the amplitude from which the RMS ratio to passive is no better than 1; the
+    figure's file (None: a smoke-size run, which draws none)."""
     s = result.sweep
     top_ms = 1e3 * s.amplitudes_s[-1]
     base_ms = 1e3 * s.base_delay_s
@@ -738,6 +740,9 @@ def jitter_markdown(result, *, vehicle_name: str, figure: str, note: str | None 
              f"bound) is in jitter.json.", ""]
     if note:
         lines += [f"**{note}**", ""]
+    if s.smoke:
+        lines += ["**A smoke-size run (--smoke): it checks that the sweep runs on this vehicle "
+                  "and these controllers; its numbers are not for conclusions.**", ""]
     lines += [
         f"Vehicle {vehicle_name}; controllers {names}, static gains scheduled on the true "
         f"mass. Each series delays every command by a delay in [{base_ms:g}, {base_ms:g} + A] "
@@ -789,6 +794,7 @@ def jitter_markdown(result, *, vehicle_name: str, figure: str, note: str | None 
         lines += table(header, rows)
     lines += ["Worst RMS ratio and peak acceleration: the largest over the amplitudes the series "
               "held (MuJoCo and linear). The constant-delay margin is the exact delay margin of "
-              "loop (14) (designer.exact) at that mass; every number is in jitter.json.", "",
-              "## Figure", "", f"![jitter]({figure})", ""]
+              "loop (14) (designer.exact) at that mass; every number is in jitter.json.", ""]
+    if figure is not None:
+        lines += ["## Figure", "", f"![jitter]({figure})", ""]
     return "\n".join(lines)

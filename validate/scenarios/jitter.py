@@ -106,6 +106,15 @@ REDUCED_KINDS = ("sinusoidal", "random")
 REDUCED_RATES_HZ = (0.5, 10.0)
 REDUCED_AMPLITUDE_STEPS = 8
 REDUCED_N_ROADS = 1
+# `validate jitter --smoke` (does the sweep run on this vehicle and these controllers?): the
+# range's ends, the slow random delay (the first to fail in the full sweep) beside the
+# constant one, 0-8 bounds in steps of two bounds, one road, the shortest settling that holds
+# both decay windows, no figure: a sixth of the reduced sweep's simulated time. Its numbers
+# are not for conclusions (jitter.md says so); the certificates are computed as in any run.
+SMOKE_KINDS = ("random",)
+SMOKE_RATES_HZ = (0.5,)
+SMOKE_AMPLITUDE_STEPS = 4
+SMOKE_SETTLE_S = 2 * DECAY_WINDOW_S
 
 
 def published_designs() -> tuple[Controller, ...]:
@@ -113,13 +122,15 @@ def published_designs() -> tuple[Controller, ...]:
     return tuple(c for c in select_controllers("all") if not c.is_passive)
 
 
-def amplitudes_s(delay_bound_s: float, *, timestep_s: float, reduced: bool) -> tuple[float, ...]:
+def amplitudes_s(delay_bound_s: float, *, timestep_s: float, reduced: bool,
+                 smoke: bool = False) -> tuple[float, ...]:
     """The jitter amplitudes [s] of a vehicle's sweep: 0 to AMPLITUDE_SPAN_BOUNDS bounds (at
-    most the suite's delay cap) in AMPLITUDE_STEPS (reduced: REDUCED_AMPLITUDE_STEPS) steps,
-    on the time grid (validate.sim.timegrid.delay_grid_s; rounded to DELAY_DECIMALS so that
-    150 steps of 1 ms read 0.15)."""
+    most the suite's delay cap) in AMPLITUDE_STEPS (reduced: REDUCED_AMPLITUDE_STEPS; smoke:
+    SMOKE_AMPLITUDE_STEPS) steps, on the time grid (validate.sim.timegrid.delay_grid_s;
+    rounded to DELAY_DECIMALS so that 150 steps of 1 ms read 0.15)."""
     top_s = min(AMPLITUDE_SPAN_BOUNDS * delay_bound_s, budget.MAX_DELAY_S)
-    n = REDUCED_AMPLITUDE_STEPS if reduced else AMPLITUDE_STEPS
+    n = (SMOKE_AMPLITUDE_STEPS if smoke else REDUCED_AMPLITUDE_STEPS if reduced
+         else AMPLITUDE_STEPS)
     return tuple(round(a, DELAY_DECIMALS) for a in delay_grid_s(top_s, timestep_s, n + 1))
 
 
@@ -145,6 +156,7 @@ class JitterSweep:
     timestep_s: float = DEFAULT_TIMESTEP_S
     bump: Bump = Bump()
     settle_s: float = DEFAULT_SETTLE_S
+    smoke: bool = False  # a smoke-size run: it runs, its numbers are not for conclusions
 
     def __post_init__(self) -> None:
         check_timestep(self.timestep_s)
@@ -211,18 +223,19 @@ class JitterSweep:
                 "hold_probability": self.hold_probability,
                 "include_constant": self.include_constant, "road_class": self.road_class,
                 "speed_m_per_s": self.speed_m_per_s, "n_roads": self.n_roads, "seed": self.seed,
-                "timestep_s": self.timestep_s, "settle_s": self.settle_s,
+                "timestep_s": self.timestep_s, "settle_s": self.settle_s, "smoke": self.smoke,
                 "bump": {"height_m": self.bump.height_m, "length_m": self.bump.length_m,
                          "speed_m_per_s": self.bump.speed_m_per_s},
                 "decay_window_s": DECAY_WINDOW_S, "unstable_decay_ratio": UNSTABLE_DECAY_RATIO}
 
 
 def jitter_sweep(vehicle=None, *, controllers: tuple[Controller, ...] | None = None,
-                 reduced: bool = False) -> JitterSweep:
+                 reduced: bool = False, smoke: bool = False) -> JitterSweep:
     """The sweep of `validate jitter` on a vehicle (designer.vehicles.Vehicle; None: the
     paper's) of `controllers` (None: the published gains): its car, its range's ends and
-    nominal mass (the ends only when reduced), its random road and bump, amplitudes from its
-    delay bound; the full sweep of the defaults above, or the reduced one."""
+    nominal mass (the ends only when reduced or smoke), its random road and bump, amplitudes
+    from its delay bound; the full sweep of the defaults above, the reduced one or the smoke
+    one (smoke wins over reduced)."""
     from designer.vehicles import load_vehicle
 
     v = load_vehicle(None) if vehicle is None else vehicle
@@ -230,11 +243,15 @@ def jitter_sweep(vehicle=None, *, controllers: tuple[Controller, ...] | None = N
     masses = tuple(float(m) for m in v.table_masses_kg)
     common = dict(controllers=published_designs() if controllers is None else tuple(controllers),
                   amplitudes_s=amplitudes_s(v.delay_bound_s, timestep_s=DEFAULT_TIMESTEP_S,
-                                            reduced=reduced),
+                                            reduced=reduced, smoke=smoke),
                   car=v.car, road_class=d.random_road_class,
                   speed_m_per_s=kmh_to_m_per_s(d.random_speed_kmh),
                   bump=Bump(height_m=d.bump_height_m, length_m=d.bump_length_m,
                             speed_m_per_s=kmh_to_m_per_s(d.bump_speed_kmh)))
+    if smoke:
+        return JitterSweep(sprung_masses_kg=(masses[0], masses[-1]), kinds=SMOKE_KINDS,
+                           rates_hz=SMOKE_RATES_HZ, n_roads=REDUCED_N_ROADS,
+                           settle_s=SMOKE_SETTLE_S, smoke=True, **common)
     if not reduced:
         return JitterSweep(sprung_masses_kg=masses, **common)
     return JitterSweep(sprung_masses_kg=(masses[0], masses[-1]), kinds=REDUCED_KINDS,
