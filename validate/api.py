@@ -1,8 +1,9 @@
-"""The Python API of `validate`: the bump, the random roads and the comparison as functions
-that return the same typed results as the commands (`BumpResult`, `RandomResult`,
-`CompareResult`), with the same checks: a mass outside the vehicle's design range is
-refused unless `allow_mass_outside_range` (then a `UserWarning`), a controller designed for
-another vehicle is refused unless `allow_foreign_gains` (then its note is on every result).
+"""The Python API of `validate`: the bump, the random roads, the comparison and the frequency
+response (`frf`) as functions that return the same typed results as the commands
+(`BumpResult`, `RandomResult`, `CompareResult`, `FrfResult`), with the same checks: a mass
+outside the vehicle's design range is refused unless `allow_mass_outside_range` (then a
+`UserWarning`), a controller designed for another vehicle is refused unless
+`allow_foreign_gains` (then its note is on every result).
 
 A controller may be given as:
   - a name: "passive", "state" / "output" (the published gains: on the paper's vehicle, or
@@ -73,6 +74,7 @@ from mjcf.quarter_car import Effects
 from suite import checks
 from suite.errors import InputError
 from validate.scenarios import compare as compare_scenario
+from validate.scenarios import frf as frf_scenario
 from validate.scenarios.bump import BumpResult, bump_scenario, run_bump
 from validate.scenarios.compare import CompareConfig, CompareResult, run_compare
 from validate.scenarios.inputs import Names, Option
@@ -675,3 +677,91 @@ def compare(controllers: Sequence[ControllerLike] = compare_scenario.BUILTIN_CON
                            gamma2=gamma2)
     config.check()
     return run_compare(config, progress=progress)
+
+
+def frf(controllers: Sequence[ControllerLike] | None = None, *, vehicle: VehicleLike = None,
+        mass_kg: float | None = None, delay_s: float | None = None, load_case: str | None = None,
+        post: str | None = None, frequencies_hz: Sequence[float] | None = None,
+        amplitude_m_per_s: float = frf_scenario.DEFAULT_AMPLITUDE_M_PER_S,
+        timestep_s: float = frf_scenario.DEFAULT_TIMESTEP_S,
+        allow_mass_outside_range: bool = False, allow_foreign_gains: bool = False
+        ) -> frf_scenario.FrfResult:
+    """`validate frf`: the steady-state gain from road velocity to each performance output per
+    frequency, on MuJoCo and on the linear model beside the exact analysis, as
+    `validate frf` gives it (validate.scenarios.frf): a quarter car with the sine at the exact
+    H-inf peak replayed; a whole car on a four-post rig, every corner beside
+    designer.whole_car_exact and beside its own quarter car.
+
+    Parameters
+    ----------
+    controllers : list of controllers, one, or None
+        Controllers in the forms of the module docstring, names distinct; passive is left
+        out (default None: "state"). A whole car takes static gains.
+    vehicle : str, os.PathLike, Vehicle, WholeCar or None
+        A preset name, a vehicle file, a Vehicle or a WholeCar (default None: the paper's).
+    mass_kg : float or None
+        A quarter car's sprung mass [kg] (default None: the lightest of its table masses);
+        refused for a whole car (its load case sets every corner's mass).
+    delay_s : float or None
+        The constant actuator delay [s], whole steps of timestep_s and of its half (default
+        None: the vehicle's delay bound).
+    load_case : str or None
+        A whole car's load case (default None: "empty").
+    post : str or None
+        A whole car's four-post pattern, one of validate.scenarios.frf.POSTS (default None:
+        "heave", every wheel in phase; "roll" and "warp" need a full car).
+    frequencies_hz : list of float or None
+        The frequencies [Hz], each > 0, distinct, at most 200, below an eighth of the Nyquist
+        rate (default None: 16 log-spaced from 0.5 to 30 Hz); each is run at the nearest
+        whole number of steps per period.
+    amplitude_m_per_s : float
+        The road-velocity amplitude [m/s] of every post, in [1e-6, 1].
+    timestep_s : float
+        The time step [s]; every frequency also runs at its half.
+    allow_mass_outside_range : bool
+        Run a quarter car's mass outside the design range (with a UserWarning).
+    allow_foreign_gains : bool
+        Run controllers designed for another vehicle, the published gains included.
+
+    Returns
+    -------
+    FrfResult
+        One ControllerFrf per controller (WholeCarControllerFrf for a whole car: (n_c, k)
+        gains per output) and the quarter car's H-inf replays.
+
+    Raises
+    ------
+    InputError
+        Naming the keyword and the value, before any simulation (ScenarioError for the
+        sweep's checks).
+    """
+    allow_foreign, _ = _common(allow_foreign_gains=allow_foreign_gains, progress=None)
+    allow_mass = checks.boolean("allow_mass_outside_range", allow_mass_outside_range)
+    freqs = (frf_scenario.default_frequencies_hz() if frequencies_hz is None else
+             checks.numbers_of("frequencies_hz", frequencies_hz, positive=True))
+    delay = checks.optional_number("delay_s", delay_s, nonnegative=True)
+    keywords = dict(frequencies_hz=freqs, timestep_s=checks.number("timestep_s", timestep_s,
+                                                                   positive=True),
+                    amplitude_m_per_s=checks.number("amplitude_m_per_s", amplitude_m_per_s))
+    items = ("state",) if controllers is None else controllers
+    whole = _whole_car(vehicle)
+    if whole is not None:
+        if mass_kg is not None:
+            raise InputError(f"mass_kg {checks.show(mass_kg)}: a whole car's load case sets "
+                             f"every corner's mass")
+        chosen = _whole_car_controllers(items, whole, allow_foreign)
+        sweep = frf_scenario.WholeCarFrfSweep(
+            tuple(c for c in chosen if not c.is_passive), whole,
+            whole.load_case(None if load_case is None else checks.string("load_case", load_case)),
+            whole.design.delay_bound_s if delay is None else delay,
+            post=checks.string("post", post) if post is not None else "heave", **keywords)
+        return frf_scenario.run_whole_car_frf(sweep)
+    v = _vehicle(vehicle)
+    _refuse_whole_car_keywords(v, load_case=load_case, post=post)
+    mass = (min(v.table_masses_kg) if mass_kg is None
+            else checks.number("mass_kg", mass_kg, positive=True))
+    _mass(v, "mass_kg", mass, allow_mass)
+    chosen = tuple(c for c in _controllers(items, v, allow_foreign) if not c.is_passive)
+    sweep = frf_scenario.FrfSweep(chosen, v.car, mass, v.delay_bound_s if delay is None else delay,
+                     **keywords)
+    return frf_scenario.run_frf(sweep)
