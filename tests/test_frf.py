@@ -6,8 +6,8 @@ default test runs three frequencies at dt = 2e-4 s (and 1e-4 s); the full sweep 
 
 The whole car on a four-post rig: every corner's gains on both models equal
 designer.whole_car_exact's (same tolerances), and on paper-full-car, whose corners decouple,
-each corner's quarter car's (the decoupling test); two frequencies by default, the default
-sweep and the BMW slow."""
+each corner's quarter car's (the decoupling test); two frequencies at dt = 4e-4 s by
+default, the default sweep and the BMW slow."""
 
 import json
 import math
@@ -16,11 +16,12 @@ import control
 import numpy as np
 import pytest
 
-import validate
+import validate.api
 from designer.gains import paper_gains
 from designer.lmi import certify
 from designer.parameters import PAPER_CAR
 from designer.vehicles import whole_car_of
+from suite.errors import InputError
 from suite.files import MANIFEST
 from tests.cli_run import refused, run
 from validate.errors import ScenarioError
@@ -121,10 +122,10 @@ BMW = whole_car_of("commonroad-bmw-320i")
 
 @pytest.fixture(scope="module")
 def full_car():
-    """paper-full-car (corners that decouple), empty, heave: two frequencies at dt 2e-4 s."""
-    sweep = WholeCarFrfSweep((_state(),), FULL_CAR, FULL_CAR.load_case(None), DELAY_S,
-                             frequencies_hz=(2.0, 11.0), timestep_s=2e-4)
-    return run_whole_car_frf(sweep)
+    """paper-full-car (corners that decouple), empty, heave: two frequencies at dt 4e-4 s,
+    through the Python API."""
+    return validate.api.frf(["state"], vehicle="paper-full-car", frequencies_hz=[2.0, 11.0],
+                            timestep_s=4e-4)
 
 
 def _check_whole_car(result):
@@ -144,6 +145,8 @@ def test_whole_car_sweep_ties_both_models_to_the_whole_car_exact_analysis(full_c
     c = _check_whole_car(full_car)
     assert c.corners == FULL_CAR.corners and not full_car.replays
     assert 1.0 < c.settle_s < 3.0
+    s = full_car.sweep
+    assert s.post == "heave" and s.load_case.name == "empty" and s.delay_s == DELAY_S
 
 
 def test_decoupled_full_car_has_its_quarter_cars_frequency_response(full_car):
@@ -178,8 +181,17 @@ def test_post_patterns():
         post_weights(("front", "rear"), "warp")
 
 
+def test_the_api_refuses_what_the_command_refuses():
+    with pytest.raises(InputError, match="mass_kg 300"):
+        validate.api.frf(vehicle="paper-full-car", mass_kg=300.0)
+    with pytest.raises(InputError, match="post applies to a whole car"):
+        validate.api.frf(post="pitch")
+    with pytest.raises(ScenarioError, match="needs a full car"):
+        validate.api.frf(vehicle="paper-half-car", post="roll")
+
+
 def test_whole_car_takes_static_corner_gains_only():
-    tf = validate.controller(control.tf([-2500.0], [0.01, 1.0]), name="tf",
+    tf = validate.api.controller(control.tf([-2500.0], [0.01, 1.0]), name="tf",
                              C_y=[[0.0, 0.0, 1.0, 0.0]])
     with pytest.raises(ScenarioError, match="static corner gains"):
         WholeCarFrfSweep((tf,), FULL_CAR, FULL_CAR.load_case(None), DELAY_S)
@@ -189,7 +201,7 @@ def test_cli_whole_car_writes_figure_and_json(capsys, tmp_path):
     out = tmp_path / "frf"
     code, text, _ = run("validate", ["frf", "--vehicle", "paper-half-car", "--post", "pitch",
                                      "--load-case", "driver", "--frequencies", "9",
-                                     "--timestep-s", "2e-4", "--out", str(out)], capsys)
+                                     "--timestep-s", "4e-4", "--out", str(out)], capsys)
     assert code == 0 and "four-post pitch (front +1, rear -1)" in text, text
     doc = json.loads((out / "frf.json").read_text())
     assert doc["vehicle"] == "paper-half-car" and (out / "frf.png").stat().st_size > 0
