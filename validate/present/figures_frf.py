@@ -1,7 +1,8 @@
 """The figure of `validate frf` (validate.scenarios.frf): Bode magnitude on log axes, one row
-per controller, one column per performance output; the exact analysis as a line, the
-measured gains of the linear model and MuJoCo as markers. Beside validate.present.figures
-(whose save_figure writes it), the one other module that draws with matplotlib."""
+per controller (a whole car: per controller and corner), one column per performance output;
+the exact analysis as a line, the measured gains of the linear model and MuJoCo as markers.
+Beside validate.present.figures (whose save_figure writes it), the one other module that
+draws with matplotlib."""
 
 from __future__ import annotations
 
@@ -46,7 +47,7 @@ def frf_figure(result: FrfResult, *, vehicle_name: str) -> Figure:
 def whole_car_frf_figure(result: FrfResult) -> Figure:
     """A whole car's |G(j 2 pi f)| from the posts' road velocity to each corner's outputs,
     log-log: one row per controller and corner, one column per output; the whole car's exact
-    analysis as a line, the corner's own quarter car's as a dashed line, the measured gains of
+    analysis as a line, the corner's own quarter car's dashed over it, the measured gains of
     the linear model and MuJoCo as markers."""
     s = result.sweep
     rows = [(c, k, corner) for c in result.controllers for k, corner in enumerate(c.corners)]
@@ -55,10 +56,11 @@ def whole_car_frf_figure(result: FrfResult) -> Figure:
     for r, (c, k, corner) in enumerate(rows):
         for j, o in enumerate(OUTPUTS):
             ax = axes[r][j]
-            ax.loglog(c.dense_hz, c.quarter_dense[o][k], "--", color="tab:gray", linewidth=1.0,
-                      label="its quarter car, exact")
             ax.loglog(c.dense_hz, c.exact_dense[o][k], "-", color="black", linewidth=1.2,
                       label="whole car, exact")
+            # dashed on top: where the two coincide (a decoupled car) the black shows through
+            ax.loglog(c.dense_hz, c.quarter_dense[o][k], "--", color="tab:orange", linewidth=1.0,
+                      label="its quarter car, exact")
             ax.loglog(c.frequencies_hz, c.measured["linear"].gain[o][k], "o", mfc="none",
                       color="tab:blue", label="linear model")
             ax.loglog(c.frequencies_hz, c.measured["mujoco"].gain[o][k], "x", color="tab:red",
