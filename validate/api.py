@@ -755,6 +755,8 @@ def frf(controllers: Sequence[ControllerLike] | None = None, *, vehicle: Vehicle
             whole.load_case(None if load_case is None else checks.string("load_case", load_case)),
             whole.design.delay_bound_s if delay is None else delay,
             post=checks.string("post", post) if post is not None else "heave", **keywords)
+        for line in filter(None, (s.warning() for s in sweep.schedule)):
+            _warn(line)
         return frf_scenario.run_whole_car_frf(sweep)
     v = _vehicle(vehicle)
     _refuse_whole_car_keywords(v, load_case=load_case, post=post)
