@@ -155,7 +155,7 @@ def run_whole_car(args: argparse.Namespace, car) -> int:
                          f"mass (give --load-case)")
     load_case = car.load_case(args.load_case)
     frequencies = frequencies_from_text(args.frequencies)
-    args.controller = args.controller or "state"
+    args.controller = args.controller or "state"  # frf's default, not the bump's "all"
     swept = tuple(c for c in whole_car.controllers_from_args(args, car) if not c.is_passive)
     if not swept:
         raise InputError(f"validate frf has no controller on vehicle {car.name!r}: give "
