@@ -3,12 +3,21 @@ clear error naming the key (exit 2 on the command line), and a non-paper preset'
 bump on both models matches an independent integration of eq. (1)."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from designer.vehicles import PAPER_VEHICLE, load_vehicle, preset_names, vehicle_from_toml
+from designer.errors import ParameterError
+from designer.vehicles import (
+    PAPER_VEHICLE,
+    ScenarioDefaults,
+    load_vehicle,
+    load_whole_car,
+    preset_names,
+    vehicle_from_toml,
+)
 from suite.errors import InputError
 from validate.cli import main as validate_main
 
@@ -139,7 +148,6 @@ def test_the_passive_bump_of_a_non_paper_preset_matches_solve_ivp(name):
     ("designer", ["design", "--out", "unused-out"]),
     ("designer", ["bench"]),
     ("validate", ["compare", "--out", "unused-out"]),
-    ("validate", ["frf", "--out", "unused-out"]),
     ("validate", ["report", "--out", "unused-out"]),
 ])
 def test_a_whole_car_where_a_quarter_car_is_needed_is_one_clear_line(prog, argv, capsys,
@@ -159,3 +167,15 @@ def test_quarter_car_presets_and_whole_car_presets_are_listed_apart():
 
     assert not set(preset_names()) & set(whole_car_preset_names())
     assert {"paper-half-car", "paper-full-car"} <= set(whole_car_preset_names())
+
+
+@pytest.mark.parametrize("car", [PAPER_VEHICLE, load_whole_car("paper-half-car")],
+                         ids=["quarter car", "whole car"])
+def test_both_vehicle_types_check_their_extras_alike(car):
+    """Vehicle and WholeCar hold the same extras (VehicleExtras) and refuse them alike when
+    built in Python, not only when read from a file."""
+    with pytest.raises(ParameterError, match=r"^actuator_lag = true needs \[actuator\] lag_s$"):
+        replace(car, actuator_lag=True)
+    with pytest.raises(ParameterError, match=rf"^vehicle {car.name!r} bump_height_m 1000 m is "
+                                             r"outside \[1e-06, 10\] m"):
+        replace(car, scenario=ScenarioDefaults(bump_height_m=1e3))

@@ -33,7 +33,7 @@ import functools
 import math
 import tomllib
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from importlib import resources
 from typing import Any
 
@@ -50,6 +50,8 @@ WHOLE_CAR_TABLE = "whole_car"
 QUARTER_CAR_TABLE = "quarter_car"
 ROAD_CLASSES = ("B", "C", "D")
 EFFECT_KEYS = ("one_sided_tyre", "bump_stops", "actuator_force_limit", "actuator_lag")
+# The effects that act through an [actuator] number, and that number.
+EFFECT_NEEDS = (("actuator_force_limit", "force_limit_n"), ("actuator_lag", "lag_s"))
 
 
 @dataclass(frozen=True)
@@ -70,6 +72,35 @@ class ScenarioDefaults:
     bump_speed_kmh: float = 45.0
     random_road_class: str = "C"
     random_speed_kmh: float = 72.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class VehicleExtras:
+    """What every vehicle file may add to its car, held alike by a quarter car (`Vehicle`)
+    and a whole car (`WholeCar`): its actuator, the MuJoCo-only effects on by default
+    (EFFECT_KEYS), the scenario defaults and the provenance (`read_extras` reads them)."""
+
+    actuator: Actuator = Actuator()
+    one_sided_tyre: bool = False
+    bump_stops: bool = False
+    actuator_force_limit: bool = False
+    actuator_lag: bool = False
+    scenario: ScenarioDefaults = ScenarioDefaults()
+    unconfirmed: tuple[str, ...] = ()
+    notes: dict[str, str] = field(default_factory=dict, compare=False, hash=False)
+
+    def _check_extras(self, where: str) -> None:
+        """ParameterError: an effect on without the [actuator] number it acts through, or an
+        actuator or scenario number outside its scale (naming `where`)."""
+        for name, needs in EFFECT_NEEDS:
+            if getattr(self, name) and getattr(self.actuator, needs) is None:
+                raise ParameterError(f"{name} = true needs [actuator] {needs}")
+        for key, value in {**asdict(self.actuator), **asdict(self.scenario)}.items():
+            if key in KEY_BOUNDS and value is not None:
+                try:
+                    check_bounds(f"{where} {key}", key, value)
+                except InputError as exc:
+                    raise ParameterError(str(exc)) from None
 
 
 # -- scale: what the numerics are built for (module docstring) ----------------------------------
@@ -295,7 +326,7 @@ def boolean(value: Any, where: str) -> bool:
 
 def read_extras(data: dict, source: str) -> dict[str, Any]:
     """The optional tables of any vehicle file (quarter or whole car), checked: [actuator],
-    [effects], [scenario] and [provenance], as keyword arguments of both vehicle types
+    [effects], [scenario] and [provenance], as the keyword arguments of `VehicleExtras`
     (actuator, the effect flags, scenario, unconfirmed, notes)."""
     where = f"{source} [actuator]"
     act = read_table(data, "actuator", source, required=False)
@@ -306,7 +337,7 @@ def read_extras(data: dict, source: str) -> dict[str, Any]:
     eff = read_table(data, "effects", source, required=False)
     unknown_keys(where, set(eff), set(EFFECT_KEYS))
     effects = {k: boolean(v, f"{where} {k}") for k, v in eff.items()}
-    for key, needs in (("actuator_force_limit", "force_limit_n"), ("actuator_lag", "lag_s")):
+    for key, needs in EFFECT_NEEDS:
         if effects.get(key) and getattr(actuator, needs) is None:
             raise InputError(f"{where} {key} = true needs [actuator] {needs}")
     where = f"{source} [scenario]"

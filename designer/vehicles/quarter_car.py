@@ -51,17 +51,15 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 from designer.errors import ParameterError
 from designer.parameters import MassRange, QuarterCar
 from designer.vehicles.checks import (
     EFFECT_KEYS,
-    KEY_BOUNDS,
     WHOLE_CAR_TABLE,
-    Actuator,
-    ScenarioDefaults,
+    VehicleExtras,
     check_bounds,
     check_delay_bound,
     check_dynamics,
@@ -83,23 +81,16 @@ PAPER_VEHICLE_NAME = "paper-table-1"
 
 
 @dataclass(frozen=True)
-class Vehicle:
+class Vehicle(VehicleExtras):
     """A quarter car (at its nominal sprung mass), the range and delay bound it is designed
-    for, its actuator, default MuJoCo-only effects and scenario defaults, and provenance."""
+    for, and its extras (VehicleExtras: actuator, default MuJoCo-only effects, scenario
+    defaults, provenance)."""
 
     name: str
     source: str
     car: QuarterCar
     mass_range: MassRange
     delay_bound_s: float
-    actuator: Actuator = Actuator()
-    one_sided_tyre: bool = False
-    bump_stops: bool = False
-    actuator_force_limit: bool = False
-    actuator_lag: bool = False
-    scenario: ScenarioDefaults = ScenarioDefaults()
-    unconfirmed: tuple[str, ...] = ()
-    notes: dict[str, str] = field(default_factory=dict, compare=False, hash=False)
 
     def __post_init__(self) -> None:
         if not self.mass_range.contains(self.car.sprung_mass_kg):
@@ -111,13 +102,7 @@ class Vehicle:
                                  f"got {self.delay_bound_s!r}")
         where = f"vehicle {self.name!r}"
         check_scale(self.car, self.mass_range, self.delay_bound_s, where=where)
-        extras = {**asdict(self.actuator), **asdict(self.scenario)}
-        for key, value in extras.items():
-            if key in KEY_BOUNDS and value is not None:
-                try:
-                    check_bounds(f"{where} {key}", key, value)
-                except InputError as exc:
-                    raise ParameterError(str(exc)) from None
+        self._check_extras(where)
 
     @property
     def is_paper(self) -> bool:

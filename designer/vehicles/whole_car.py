@@ -80,7 +80,7 @@ against the upper bound, on the springs in series with the tyres against the low
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -92,8 +92,7 @@ from designer.vehicles.checks import (
     QUARTER_CAR_TABLE,
     SCALE_MODULE,
     WHOLE_CAR_TABLE,
-    Actuator,
-    ScenarioDefaults,
+    VehicleExtras,
     check_bounds,
     check_delay_bound,
     check_dynamics,
@@ -330,9 +329,10 @@ class CornerSchedule:
 
 
 @dataclass(frozen=True)
-class WholeCar:
-    """A half or full car (module doc for the conventions), its design block, its load cases,
-    optional actuator, MuJoCo-only effects and scenario defaults, and provenance.
+class WholeCar(VehicleExtras):
+    """A half or full car (module doc for the conventions), its design block, its load cases
+    and its extras (VehicleExtras: actuator, MuJoCo-only effects, scenario defaults,
+    provenance).
 
     Half car: `roll_inertia_kg_m2`, the tracks and `seat_y_m` are None/0 and unused.
     """
@@ -356,14 +356,6 @@ class WholeCar:
     rear_track_m: float | None = None
     seat_y_m: float = 0.0
     load_cases: tuple[LoadCase, ...] = ()
-    actuator: Actuator = Actuator()
-    one_sided_tyre: bool = False
-    bump_stops: bool = False
-    actuator_force_limit: bool = False
-    actuator_lag: bool = False
-    scenario: ScenarioDefaults = ScenarioDefaults()
-    unconfirmed: tuple[str, ...] = ()
-    notes: dict[str, str] = field(default_factory=dict, compare=False, hash=False)
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -401,10 +393,7 @@ class WholeCar:
                                  f"added; it always exists)")
         if len(set(names)) != len(names):
             raise ParameterError(f"load case names must differ, got {names}")
-        for name in ("actuator_force_limit", "actuator_lag"):
-            needs = "force_limit_n" if name == "actuator_force_limit" else "lag_s"
-            if getattr(self, name) and getattr(self.actuator, needs) is None:
-                raise ParameterError(f"{name} = true needs [actuator] {needs}")
+        self._check_extras(f"vehicle {self.name!r}")
         _check_inertia(self.body_inertia_kg_m2, what="the unladen body")
         for lc in (EMPTY_LOAD_CASE, *self.load_cases):
             self.loaded(lc)  # raises if the load case tips the CoM outside the wheels
@@ -435,10 +424,6 @@ class WholeCar:
     def axle(self, corner: str) -> Axle:
         """The wheel-station parameters of `corner`'s axle."""
         return self.front if corner.startswith("front") else self.rear
-
-    def track_m(self, axle: str) -> float | None:
-        """The track [m] of `axle` ("front"/"rear"); None for a half car."""
-        return self.front_track_m if axle == "front" else self.rear_track_m
 
     @property
     def load_case_names(self) -> tuple[str, ...]:
