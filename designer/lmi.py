@@ -233,27 +233,31 @@ def scale_plant(p: Plant, s: Scaling) -> Plant:
 
 
 def pi_hat(i: int, j: int, X: dict[str, Any], vx: Sequence[Plant], F: Sequence[Any], *,
-           tau_bar: float, bmat) -> Any:
+           tau_bar: float, bmat, D11: Sequence[np.ndarray] | None = None) -> Any:
     """Pi-hat_ij of eqs. (33)-(34) for i != j, or Pi-hat_ii of eqs. (31)-(32) for i == j.
 
     Works on numpy arrays and cvxpy expressions alike (`bmat` is np.block or cp.bmat), so the
     SDP and its numpy re-check are built by the same formulas; the formulas themselves are
     tested against eq. (29) built directly at alpha (eq. (30)) and against the exact H-inf norm.
-    X holds lists P, Q, R, S, T (one (4, 4) per vertex), U, V, W (4, 4) and g11 = gamma_1^2 as
-    a (1, 1) block; F[i] = K_i C is the state-gain row (1, 4) of vertex i; vx the vertices.
-    Pi-hat_ii is half of the pair formula at j = i. The lower triangle is the transpose of the
-    upper one, so the result is exactly symmetric. Shape (18, 18) for this plant.
+    X holds lists P, Q, R, S, T (one (n, n) per vertex), U, V, W (n, n) and g11, the weight
+    gamma_1^2 on w as an (n_w, n_w) block; F[i] = K_i C is the state gain (n_u, n) of vertex
+    i; vx the vertices (A, B1, B2, C1, D12). The quarter car has n = 4, n_w = n_z = 1; the
+    whole car (designer.whole_car_lmi) vector w and z1, a weight matrix g11, and a feedthrough
+    D11[i] (n_z, n_w) from w to z1 (None: none). Pi-hat_ii is half of the pair formula at
+    j = i. The lower triangle is the transpose of the upper one, so the result is exactly
+    symmetric. Shape (4 n + n_w + n_z)^2: (18, 18) for the quarter car.
     """
     P, Q, R, S, T = (X[k] for k in "PQRST")
     U, V, W, g11 = X["U"], X["V"], X["W"], X["g11"]
     a, b = vx[i], vx[j]
+    n, n_w, n_z = a.A.shape[0], a.B1.shape[1], a.C1.shape[0]
     Rs, Ss, Ts = R[i] + R[j], S[i] + S[j], T[i] + T[j]
     Ps, Qs = P[i] + P[j], Q[i] + Q[j]
     As = a.A + b.A
     B1s = a.B1 + b.B1
-    BK = a.B2 @ F[j] + b.B2 @ F[i]  # B_2i K_j C + B_2j K_i C, (4, 4)
-    C1s = (a.C1 + b.C1).T  # (C_1i + C_1j)^T, (4, 1)
-    DK = (a.D12 @ F[j] + b.D12 @ F[i]).T  # (D_12i K_j C + D_12j K_i C)^T, (4, 1)
+    BK = a.B2 @ F[j] + b.B2 @ F[i]  # B_2i K_j C + B_2j K_i C, (n, n)
+    C1s = (a.C1 + b.C1).T  # (C_1i + C_1j)^T, (n, n_z)
+    DK = (a.D12 @ F[j] + b.D12 @ F[i]).T  # (D_12i K_j C + D_12j K_i C)^T, (n, n_z)
     p11 = Rs + Rs.T - U @ As - As.T @ U.T
     p12 = -Rs + Ss.T - U @ BK - As.T @ V.T
     p13 = Ps + 2 * U + Ts.T - As.T @ W.T
@@ -264,7 +268,8 @@ def pi_hat(i: int, j: int, X: dict[str, Any], vx: Sequence[Plant], F: Sequence[A
     p15, p25, p35 = -U @ B1s, -V @ B1s, -W @ B1s
     p44 = -Qs / tau_bar
     p55 = -2 * g11
-    z41, z11 = np.zeros((N_STATES, 1)), np.zeros((1, 1))
+    z41, z4z = np.zeros((n, n_w)), np.zeros((n, n_z))
+    p56 = np.zeros((n_w, n_z)) if D11 is None else (D11[i] + D11[j]).T
     rows = [
         [p11, p12, p13, p14, p15],
         [p12.T, p22, p23, p24, p25],
@@ -272,9 +277,9 @@ def pi_hat(i: int, j: int, X: dict[str, Any], vx: Sequence[Plant], F: Sequence[A
         [p14.T, p24.T, p34.T, p44, z41],
         [p15.T, p25.T, p35.T, z41.T, p55],
     ]
-    for row, c in zip(rows, (C1s, DK, z41, z41, z11), strict=True):
+    for row, c in zip(rows, (C1s, DK, z4z, z4z, p56), strict=True):
         row.append(c)
-    rows.append([C1s.T, DK.T, z41.T, z41.T, z11, -2 * np.eye(1)])  # the z1 row, -I (-2I)
+    rows.append([C1s.T, DK.T, z4z.T, z4z.T, p56.T, -2 * np.eye(n_z)])  # the z1 row, -I (-2I)
     M = bmat(rows)
     return 0.5 * M if i == j else M
 

@@ -1,16 +1,17 @@
 """The LMI certificate of a whole car (half or full) with one delayed actuator per corner.
 
-The plant. `whole_car_plant` is the linear whole car of validate/sim/whole_car.py
-(`linear_model`: heave, pitch, roll, one wheel per corner, the anti-roll bars) written on its
-minimal state. The suite's model carries the road heights z_r as states, whose rigid
-displacement (body, wheels and road lifted together) is a zero eigenvalue no L2 gain exists
-for; every force depends only on the deflections, so the state here is
+The plant. `whole_car_plant` is the linear whole car of designer/whole_car_model.py (the one
+validate simulates: heave, pitch, roll, one wheel per corner, the anti-roll bars) written on
+its minimal state. That model carries the road heights z_r as states, whose rigid
+displacements (body, wheels and road lifted or tilted together) are zero eigenvalues no L2
+gain exists for; every force depends only on the deflections, so the state here is
 
     xi = [x1_1..x1_n (strut deflections), x2_1..x2_n (tyre deflections), q' (body, wheels)],
 
-n = 2 n_c + n_q states (8 for the half car, 15 for the full car), xi = T X of the suite's
-X = [q, q', z_r] (T is exact: the kernel of T is that rigid displacement, on which A is zero;
-tests/test_whole_car_certificate.py checks T A = A_xi T and T B = B_xi to round-off).
+n = 2 n_c + n_q states (8 for the half car, 15 for the full car), xi = T X of the model's
+X = [q, q', z_r]; A maps the kernel of T (those rigid displacements) into itself, so the
+matrices on xi are T (.) Ti for any right inverse Ti of T (tests/test_whole_car_certificate.py:
+T A = A_xi T).
 
 The loop, as the suite simulates it. Corner i's controller sees corner i's x of eq. (2) only
 (x1_i, x2_i, the body's vertical velocity at its strut top, its wheel's velocity) and drives
@@ -21,23 +22,51 @@ every wheel (n_c inputs), the performance output z1 the vertical acceleration at
 top (the paper's z1 per corner), z2 per corner the paper's (the deflection over its limit, the
 dynamic tyre load over the corner's static load).
 
-The certificate. The paper's LMIs (31)-(36) and (39) (designer/lmi.py, `pi_hat`), with the
-dimensions of the whole car (w and z1 vectors, so -2 gamma_1^2 I and -2 I), polytopic over a
-list of vertex loops (A_i, B2_i, F_i, C1_i, D12_i); (39) holds per corner (each corner's z2
-peak within gamma_2 ||w||_2, as each quarter car's), (40) is implied by (39) as in lmi.py.
-What varies, and why the vertices are what they are: in the suite a whole car is simulated
-at its load cases, each one fixed plant with fixed scheduled gains. `certify_whole_car`
-certifies each load case for every constant delay in [0, tau_bar] (one vertex each: what is
-simulated is exactly covered, nothing else is claimed), and the car's gamma_1 is the largest
-over its load cases. A polytope over the load cases' convex hull is not what varies (a load
-moves the CoM, the inertia and the split together, not affinely), and 2^4 corner-mass
-vertices would describe corner masses a rigid body cannot have independently.
+The certificate. The paper's LMIs (31)-(36) and (39), built by designer.lmi.pi_hat (one
+builder for the quarter and the whole car) with vector w and z1: a weight matrix G on w
+where the quarter car has gamma_1^2, and -2 I on z1; polytopic over a list of vertex loops;
+(39) per corner (each corner's z2 peak within gamma_2 ||w||_2), (40) implied by (39) as in
+designer.lmi. What varies, and why the vertices are what they are: in the suite a whole car
+is simulated at its load cases, each one fixed plant with fixed scheduled gains.
+`certify_whole_car` certifies each load case for every constant delay in [0, tau_bar] (one
+vertex each: what is simulated is exactly covered, nothing else is claimed), and the car's
+gamma_1 is the largest over its load cases. A polytope over the load cases' convex hull is
+not what varies (a load moves the CoM, the inertia and the split together, not affinely),
+and 2^4 corner-mass vertices would describe corner masses a rigid body cannot have.
 `body_scale_vertices` gives the whole-car analogue of the paper's polytope instead: the
 sprung body's mass and inertia scaled together (a uniform payload) so that the corners span
 their design range, each corner's K(alpha) affine in 1/scale exactly as the paper's K(alpha)
-in 1/m_s: for the paper-derived full car it decouples into the quarter car's own polytope
-(heave, pitch and roll modes are the paper's corner; the warp mode has a still body), which is
-the decoupling test.
+in 1/m_s.
+
+The full car's warp. A rigid body cannot follow a twisted road: eta = l' xi, the road's warp
+height, is an integrator of the road velocities (eta' = b' w, b = B1' l) that no force
+reaches. `remove_warp` writes the loop about its own warp equilibrium xi0 (A_cl xi0 = 0,
+l' xi0 = 1): e = xi - xi0 eta = V zeta on ker l' (14 states) obeys the delayed loop driven by
+[w; w2], w2 = (eta(t - tau) - eta(t)) / tau_bar, and z1 gains the feedthrough D12 F xi0
+tau_bar w2. Since ||w2||_2 <= ||b' w||_2 (Jensen, tau <= tau_bar), the LMIs with weight
+blockdiag(G, mu) on [w; w2], G = g I - mu b b', certify
+    ||z1||^2 < int w' G w + mu ||w2||^2 <= int w' (G + mu b b') w = g ||w||^2:
+the price of w2 is paid from the warp component of w itself, and gamma_1^2 = g (scaled).
+An energy-to-peak bound on the deflections does not exist (a slow twist of little velocity
+energy ends in a large static deflection), so the full car has no (39). A full car takes one
+vertex at a time (xi0 depends on the gains).
+
+Why the decoupled full car certifies at the quarter car's gamma_1. On `paper-full-car`
+(every corner the paper's, dynamic indices 1, no bar) the corner patterns h_heave, h_pitch,
+h_roll, h_warp (orthonormal +-1/2 vectors) decouple the loop: in the coordinates
+[h_k' x1, h_k' x2, h_k' v, h_k' z_u'] (v the strut-top velocities) the heave, pitch and roll
+modes are each the paper's quarter car at 320 kg (same A, B1, B2, C1, D12, F), driven by
+h_k' w, seen by h_k' z1; the warp mode (a wheel under a still body, two states on ker l')
+is driven by h_warp' w and w2, and z1 does not see it (h_warp' E = 0). b is along h_warp,
+so G = g I on the body modes' inputs. Hence the quarter car's solution (P, Q, R, S, T, U, V,
+W at g_qc), repeated on the three body modes, plus any solution of the warp mode's own
+small LMIs at weights (g_qc - mu |b|^2, mu), transformed by the congruence Psi' (.) Psi of
+that change of coordinates (Psi: zeta -> modal), satisfies the full car's LMIs at the
+quarter car's g: tests/test_whole_car_certificate.py builds exactly this candidate and checks
+the full car's blocks' eigenvalues. The previous formulation (G = g I, bound g + mu |b|^2)
+charged mu |b|^2 to every direction of w, and the strictness margin forces mu > 0 on the
+warp mode (its Lyapunov terms must decrease by the margin, so its input w2 needs weight):
+9.25032 against 9.24381 on the empty car, a structural 7e-4.
 
 Conditioning as designer/lmi.py: time in units of tau_bar, deflections in units of each
 corner's body and tyre frequencies, the body's rotation rates by the corner lever arms, each
@@ -48,6 +77,7 @@ numpy is definite by NUMPY_MARGIN (designer.lmi's margins).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 import warnings
@@ -59,11 +89,17 @@ import numpy as np
 
 from designer.errors import ParameterError
 from designer.gains import Gains
-from designer.lmi import NUMPY_MARGIN, SDP_STRICTNESS
-from designer.parameters import DEFAULT_GAMMA2, GRAVITY_M_PER_S2, N_STATES
+from designer.lmi import NUMPY_MARGIN, SDP_STRICTNESS, pi_hat
+from designer.parameters import (
+    DEFAULT_GAMMA2,
+    GRAVITY_M_PER_S2,
+    SUSPENSION_DEFLECTION,
+    TYRE_DEFLECTION,
+)
 from designer.vehicles import LoadCase, LoadedCar, WholeCar
+from designer.whole_car_model import linear_model
 
-# Clarabel on the whole-car LMIs (68 x 68 blocks, ~1,600 variables for the full car): its own
+# Clarabel on the whole-car LMIs (65 x 65 blocks, ~1,400 variables for the full car): its own
 # tolerance; the numpy re-check decides acceptance.
 SOLVER_TOL = 1e-7
 SOLVER_MAX_ITER = 200
@@ -75,7 +111,7 @@ class WholeCarPlant:
 
     A (n, n), B1 (n, n_c) road velocities [m/s], B2 (n, n_c) actuator forces [N], C1 (n_c, n)
     and D12 (n_c, n_c) the strut-top vertical accelerations [m/s^2]; Cx (n_c, 4, n) maps xi to
-    each corner's x of eq. (2); C2 (n_c, 2, n) each corner's z2; T (n, n_X) maps the suite's
+    each corner's x of eq. (2); C2 (n_c, 2, n) each corner's z2; T (n, n_X) maps the model's
     X = [q, q', z_r] to xi; corner_sprung_mass_kg (n_c,) the static split.
     """
 
@@ -105,70 +141,37 @@ def whole_car_plant(loaded: LoadedCar, *, body_scale: float = 1.0) -> WholeCarPl
     body's mass and inertia (a uniform payload: the corner loads scale with it)."""
     if not (math.isfinite(body_scale) and body_scale > 0):
         raise ParameterError(f"body_scale must be finite and > 0, got {body_scale!r}")
-    full = loaded.is_full
-    n_c, n_b = len(loaded.corners), (3 if full else 2)
-    n_q = n_b + n_c
-    E = np.column_stack([np.ones(n_c), loaded.corner_x_m] + ([loaded.corner_y_m] if full else []))
-    M = np.zeros((n_q, n_q))
-    M[0, 0] = loaded.sprung_mass_kg
-    M[1, 1] = loaded.pitch_inertia_kg_m2
-    if full:
-        M[2, 2] = loaded.roll_inertia_kg_m2
-        M[1, 2] = M[2, 1] = loaded.pitch_roll_product_kg_m2
-    M[:n_b, :n_b] *= body_scale
-    axles = [loaded.axle(c) for c in loaded.corners]
-    for i, a in enumerate(axles):
-        M[n_b + i, n_b + i] = a.unsprung_mass_kg
-    S = np.hstack([E, -np.eye(n_c)])  # x1 = S q
-    W = np.hstack([np.zeros((n_c, n_b)), np.eye(n_c)])  # z_u = W q
-    k_s = np.array([a.suspension_stiffness_n_per_m for a in axles])
-    c_s = np.array([a.suspension_damping_n_s_per_m for a in axles])
-    k_t = np.array([a.tyre_stiffness_n_per_m for a in axles])
-    c_t = np.array([a.tyre_damping_n_s_per_m for a in axles])
-    Kx = np.diag(k_s)  # force on the struts per deflection, the anti-roll bars included
-    if full:
-        for axle_name, (left, right) in (("front", (0, 1)), ("rear", (2, 3))):
-            track = loaded.corner_y_m[left] - loaded.corner_y_m[right]
-            d = np.zeros(n_c)
-            d[left], d[right] = 1.0, -1.0
-            Kx += loaded.car.axle(axle_name).anti_roll_bar_n_m_per_rad / track ** 2 * np.outer(d, d)
-    Mi = np.linalg.inv(M)
+    if body_scale != 1.0:
+        loaded = dataclasses.replace(
+            loaded, sprung_mass_kg=body_scale * loaded.sprung_mass_kg,
+            inertia_kg_m2=body_scale * loaded.inertia_kg_m2,
+            corner_sprung_mass_kg=body_scale * loaded.corner_sprung_mass_kg)
+    twin = linear_model(loaded)
+    n_c, n_b, n_q = twin.n_corners, twin.n_body, twin.n_q
     n = 2 * n_c + n_q
-    i1, i2, iv = slice(0, n_c), slice(n_c, 2 * n_c), slice(2 * n_c, n)
-    A = np.zeros((n, n))
-    A[i1, iv] = S
-    A[i2, iv] = W
-    A[iv, i1] = -Mi @ S.T @ Kx
-    A[iv, i2] = -Mi @ W.T @ np.diag(k_t)
-    A[iv, iv] = -Mi @ (S.T @ np.diag(c_s) @ S + W.T @ np.diag(c_t) @ W)
-    B1 = np.zeros((n, n_c))
-    B1[i2] = -np.eye(n_c)
-    B1[iv] = Mi @ W.T @ np.diag(c_t)
-    B2 = np.zeros((n, n_c))
-    B2[iv] = Mi @ S.T
-    strut_top = np.hstack([E, np.zeros((n_c, n_c))])  # strut-top vertical motion per q
-    C1 = strut_top @ A[iv]
-    D12 = strut_top @ B2[iv]
-    # The body rows of M^-1 carry no tyre damping (M is block-diagonal): no w -> z1 feedthrough.
-    assert not np.any(strut_top @ B1[iv]), "z1 must not depend on w directly"
-    Cx = np.zeros((n_c, N_STATES, n))
-    masses = body_scale * loaded.corner_sprung_mass_kg
+    T = np.zeros((n, twin.A.shape[0]))
+    T[:n_c] = twin.C_x[:, SUSPENSION_DEFLECTION]
+    T[n_c:2 * n_c] = twin.C_x[:, TYRE_DEFLECTION]
+    T[2 * n_c:, n_q:2 * n_q] = np.eye(n_q)
+    # A right inverse (T Ti = I): the X with the body at rest, z_u = -x1, z_r = -x1 - x2.
+    Ti = np.zeros(T.T.shape)
+    Ti[n_b:n_q, :n_c] = -np.eye(n_c)
+    Ti[2 * n_q:, :n_c] = Ti[2 * n_q:, n_c:2 * n_c] = -np.eye(n_c)
+    Ti[n_q:2 * n_q, 2 * n_c:] = np.eye(n_q)
+    body_accel = slice(n_q, n_q + n_b)  # the rows of A giving the body's accelerations
+    C1 = twin.E @ twin.A[body_accel] @ Ti
+    # The body carries no tyre damping (M is block-diagonal): z1 does not see w directly.
+    assert np.abs(twin.E @ twin.B_w[body_accel]).max() < 1e-12 * np.abs(twin.B_w).max()
     C2 = np.zeros((n_c, 2, n))
-    for i, a in enumerate(axles):
-        Cx[i, 0, i] = 1.0
-        Cx[i, 1, n_c + i] = 1.0
-        Cx[i, 2, iv] = strut_top[i]
-        Cx[i, 3, 2 * n_c + n_b + i] = 1.0
+    masses = loaded.corner_sprung_mass_kg
+    for i, corner in enumerate(loaded.corners):
+        a = loaded.axle(corner)
         C2[i, 0, i] = 1.0 / a.max_suspension_deflection_m
         C2[i, 1, n_c + i] = a.tyre_stiffness_n_per_m / (GRAVITY_M_PER_S2
                                                         * (masses[i] + a.unsprung_mass_kg))
-    # xi = T X with X = [q, q', z_r] of validate/sim/whole_car.py.
-    T = np.zeros((n, 2 * n_q + n_c))
-    T[i1, :n_q] = S
-    T[i2, :n_q] = W
-    T[i2, 2 * n_q:] = -np.eye(n_c)
-    T[iv, n_q:2 * n_q] = np.eye(n_q)
-    return WholeCarPlant(loaded, A, B1, B2, C1, D12, Cx, C2, T, masses)
+    return WholeCarPlant(loaded, T @ twin.A @ Ti, T @ twin.B_w, T @ twin.B_u_x, C1,
+                         twin.E @ twin.B_u_x[body_accel], twin.C_x @ Ti, C2, T,
+                         np.asarray(masses, dtype=float))
 
 
 # -- the loops certified --------------------------------------------------------------------
@@ -232,15 +235,19 @@ def body_scale_vertices(car: WholeCar, gains: Gains) -> list[Vertex]:
 # -- the LMIs -------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
-class _Scaled:
+class ScaledLoop:
+    """One vertex loop in the LMIs' units (and, for a full car, on ker l'): the matrices
+    designer.lmi.pi_hat reads, the corners' gains F (n_c, n), z2 rows C2 (n_c, 2, n) and the
+    feedthrough D11 (n_z, n_w) of the warp input."""
+
     A: np.ndarray
     B1: np.ndarray
     B2: np.ndarray
     C1: np.ndarray
     D12: np.ndarray
-    C2: np.ndarray  # (n_c, 2, n)
+    C2: np.ndarray
     F: np.ndarray
-    D11: np.ndarray | None = None
+    D11: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -276,14 +283,14 @@ def default_scaling(vertices: Sequence[Vertex], delay_bound_s: float) -> Scaling
     return Scaling(omega_0, state, m_u * omega_0, disturbance, disturbance * floor)
 
 
-def _scale(v: Vertex, s: Scaling) -> _Scaled:
+def _scale(v: Vertex, s: Scaling) -> ScaledLoop:
     D, Di = np.diag(s.state), np.diag(1.0 / s.state)
     Su = np.diag(s.input_n)
     w0, p = s.time_rad_per_s, v.plant
-    return _Scaled(A=Di @ p.A @ D / w0, B1=Di @ p.B1 * s.disturbance / w0,
-                   B2=Di @ p.B2 @ Su / w0, C1=p.C1 @ D / s.output, D12=p.D12 @ Su / s.output,
-                   C2=p.C2 @ D, F=np.linalg.inv(Su) @ v.F @ D,
-                   D11=np.zeros((p.C1.shape[0], p.B1.shape[1])))
+    return ScaledLoop(A=Di @ p.A @ D / w0, B1=Di @ p.B1 * s.disturbance / w0,
+                      B2=Di @ p.B2 @ Su / w0, C1=p.C1 @ D / s.output,
+                      D12=p.D12 @ Su / s.output, C2=p.C2 @ D, F=np.linalg.inv(Su) @ v.F @ D,
+                      D11=np.zeros((p.C1.shape[0], p.B1.shape[1])))
 
 
 def warp_direction(A: np.ndarray, B2: np.ndarray) -> np.ndarray | None:
@@ -299,12 +306,12 @@ def warp_direction(A: np.ndarray, B2: np.ndarray) -> np.ndarray | None:
     return null[:, 0]
 
 
-def remove_warp(v: _Scaled, ell: np.ndarray, tau_bar: float) -> tuple[_Scaled, float]:
+def remove_warp(v: ScaledLoop, ell: np.ndarray, tau_bar: float
+                ) -> tuple[ScaledLoop, np.ndarray]:
     """The loop on zeta (n - 1 states) with the warp integrator taken out (module doc): with
     xi0 the closed loop's equilibrium under a unit warp, e = xi - xi0 l'xi = V zeta obeys the
     delayed loop driven by [w; w2], w2 = (eta(t - tau) - eta(t)) / tau_bar, and z1 gains the
-    feedthrough D12 F xi0 tau_bar w2. Returns the loop and |B1' l|, the bound of
-    ||w2||_2 / ||w||_2 for every tau <= tau_bar (Cauchy-Schwarz)."""
+    feedthrough D12 F xi0 tau_bar w2. Returns the loop and V (n, n - 1), orthonormal."""
     n = v.A.shape[0]
     Acl = v.A + v.B2 @ v.F
     u, sv, vt = np.linalg.svd(Acl)
@@ -316,43 +323,93 @@ def remove_warp(v: _Scaled, ell: np.ndarray, tau_bar: float) -> tuple[_Scaled, f
     B1e = v.B1 - np.outer(xi0, ell @ v.B1)
     w2 = (v.B2 @ v.F @ xi0 * tau_bar)[:, None]
     d11 = (v.D12 @ v.F @ xi0 * tau_bar)[:, None]
-    reduced = _Scaled(A=V.T @ v.A @ V, B1=V.T @ np.hstack([B1e, w2]), B2=V.T @ v.B2,
-                      C1=v.C1 @ V, D12=v.D12, C2=v.C2 @ V, F=v.F @ V,
-                      D11=np.hstack([v.D11, d11]))
-    return reduced, float(np.linalg.norm(ell @ v.B1))
+    reduced = ScaledLoop(A=V.T @ v.A @ V, B1=V.T @ np.hstack([B1e, w2]), B2=V.T @ v.B2,
+                         C1=v.C1 @ V, D12=v.D12, C2=v.C2 @ V, F=v.F @ V,
+                         D11=np.hstack([v.D11, d11]))
+    return reduced, V
 
 
-def pi_hat(i: int, j: int, X: dict[str, Any], vx: Sequence[_Scaled], *, tau_bar: float, bmat) -> Any:
-    """Pi-hat_ij of eqs. (31)-(34) with vector w and z1 (designer.lmi.pi_hat for one scalar
-    each): the same formulas, numpy or cvxpy (`bmat`). Shape (4 n + n_w + n_z,)^2."""
-    P, Q, R, S, T = (X[k] for k in "PQRST")
-    U, V, W, g = X["U"], X["V"], X["W"], X["g"]
-    a, b = vx[i], vx[j]
-    n, n_w, n_z = a.A.shape[0], a.B1.shape[1], a.C1.shape[0]
-    Rs, Ss, Ts, Ps, Qs = R[i] + R[j], S[i] + S[j], T[i] + T[j], P[i] + P[j], Q[i] + Q[j]
-    As, B1s = a.A + b.A, a.B1 + b.B1
-    BK = a.B2 @ b.F + b.B2 @ a.F
-    C1s = (a.C1 + b.C1).T
-    DK = (a.D12 @ b.F + b.D12 @ a.F).T
-    D11s = (a.D11 + b.D11).T
-    p11 = Rs + Rs.T - U @ As - As.T @ U.T
-    p12 = -Rs + Ss.T - U @ BK - As.T @ V.T
-    p13 = Ps + 2 * U + Ts.T - As.T @ W.T
-    p22 = -Ss - Ss.T - V @ BK - BK.T @ V.T
-    p23 = 2 * V - Ts.T - BK.T @ W.T
-    p33 = tau_bar * Qs + 2 * W + 2 * W.T
-    p15, p25, p35 = -U @ B1s, -V @ B1s, -W @ B1s
-    znw, znz = np.zeros((n, n_w)), np.zeros((n, n_z))
-    rows = [
-        [p11, p12, p13, -Rs, p15, C1s],
-        [p12.T, p22, p23, -Ss, p25, DK],
-        [p13.T, p23.T, p33, -Ts, p35, znz],
-        [-Rs.T, -Ss.T, -Ts.T, -Qs / tau_bar, znw, znz],
-        [p15.T, p25.T, p35.T, znw.T, -2 * g, D11s],
-        [C1s.T, DK.T, znz.T, znz.T, D11s.T, -2 * np.eye(n_z)],
-    ]
-    M = bmat(rows)
-    return 0.5 * M if i == j else M
+@dataclass(frozen=True)
+class WholeCarLMIs:
+    """What the LMIs of `certify_vertices` are written for: the scaled loops (a full car's on
+    ker l', `basis` V (n, n - 1) mapping its zeta to the scaled xi; None for a half car), the
+    scaled delay bound and gamma_2, and b = B1' l, the road velocities' share of the warp
+    rate (scaled units; zero for a half car)."""
+
+    scaling: Scaling
+    tau_bar: float
+    gamma2: float
+    loops: tuple[ScaledLoop, ...]
+    warp_rate: np.ndarray
+    basis: np.ndarray | None
+
+    @property
+    def has_warp(self) -> bool:
+        return self.basis is not None
+
+    @property
+    def pairs(self) -> list[tuple[int, int]]:
+        return [(i, j) for i in range(len(self.loops)) for j in range(i, len(self.loops))]
+
+    def weight(self, g, mu):
+        """The weight on [w; w2]: blockdiag(g I - mu b b', mu) (module doc), numpy or cvxpy
+        (g, mu scalars of either); g I for a half car."""
+        n_c, n_w = len(self.warp_rate), self.loops[0].B1.shape[1]
+        sel_w = np.diag([1.0] * n_c + [0.0] * (n_w - n_c))
+        if not self.has_warp:
+            return g * sel_w
+        warp = np.zeros((n_w, n_w))
+        warp[:n_c, :n_c] = -np.outer(self.warp_rate, self.warp_rate)
+        warp[n_c:, n_c:] = 1.0
+        return g * sel_w + mu * warp
+
+    def blocks(self, X: dict[str, Any], bmat) -> tuple[list, list]:
+        """(Pi-hat_ij for every pair, which must be < 0; (39) per vertex and corner, > 0):
+        designer.lmi's formulas on numpy values or cvxpy variables X (P..T per vertex, U, V, W,
+        g11 the weight, g the scaled gamma_1^2)."""
+        F = [v.F for v in self.loops]
+        D11 = [v.D11 for v in self.loops]
+        pis = [pi_hat(i, j, X, self.loops, F, tau_bar=self.tau_bar, bmat=bmat, D11=D11)
+               for i, j in self.pairs]
+        gh2 = [] if self.has_warp else [
+            X["P"][i] - (X["g"] / self.gamma2 ** 2) * (C2.T @ C2)
+            for i, v in enumerate(self.loops) for C2 in v.C2]
+        return pis, gh2
+
+    def margin(self, vals: dict[str, Any]) -> float:
+        """The smallest definiteness margin of every block, Q_i > 0 included, rebuilt in numpy
+        from values `vals` (scaled units): > 0 means every strict inequality holds."""
+        pis, gh2 = self.blocks(vals, np.block)
+        margins = [-np.linalg.eigvalsh((M + M.T) / 2)[-1] for M in pis]
+        margins += [np.linalg.eigvalsh(G)[0] for G in gh2]
+        margins += [np.linalg.eigvalsh(Q)[0] for Q in vals["Q"]]
+        return float(min(margins))
+
+    def gamma1(self, g_scaled: float) -> float:
+        """gamma_1 [(m/s^2)/(m/s)] of the scaled g = gamma_1^2."""
+        return math.sqrt(g_scaled) * self.scaling.output / self.scaling.disturbance
+
+
+def whole_car_lmis(vertices: Sequence[Vertex], *, delay_bound_s: float,
+                   gamma2: float = DEFAULT_GAMMA2) -> WholeCarLMIs:
+    """The scaled loops of `vertices` the LMIs are written for (module doc)."""
+    if not (math.isfinite(delay_bound_s) and delay_bound_s > 0):
+        raise ParameterError(f"delay_bound_s must be finite and > 0, got {delay_bound_s!r}")
+    s = default_scaling(vertices, delay_bound_s)
+    tau = delay_bound_s * s.time_rad_per_s
+    loops = [_scale(v, s) for v in vertices]
+    ell = warp_direction(loops[0].A, loops[0].B2)
+    n_c = vertices[0].plant.n_corners
+    basis, warp_rate = None, np.zeros(n_c)
+    if ell is not None:
+        if len(loops) != 1:
+            raise ParameterError("a full car's certificate takes one loop at a time (its warp "
+                                 "equilibrium depends on the gains: module doc)")
+        warp_rate = ell @ loops[0].B1
+        loops, basis = remove_warp(loops[0], ell, tau)
+        loops = [loops]
+    return WholeCarLMIs(s, tau, gamma2 * s.disturbance / math.sqrt(s.time_rad_per_s),
+                        tuple(loops), warp_rate, basis)
 
 
 @dataclass(frozen=True)
@@ -388,32 +445,23 @@ class WholeCarCertificate:
 
 
 def certify_vertices(vertices: Sequence[Vertex], *, delay_bound_s: float,
-                     gamma2: float = DEFAULT_GAMMA2, prescreen: bool = True) -> WholeCarCertificate:
+                     gamma2: float = DEFAULT_GAMMA2, prescreen: bool = True,
+                     keep_matrices: bool = False) -> WholeCarCertificate:
     """The smallest gamma_1 LMIs (31)-(36) (and (39) per corner where the car has no warp)
     certify for the polytope of `vertices` (one vertex: that loop alone) and every constant
-    delay in [0, delay_bound_s]. A full car (its warp mode, module doc) takes one vertex."""
+    delay in [0, delay_bound_s]. A full car (its warp mode, module doc) takes one vertex.
+    With `keep_matrices`, detail["lmis"] and detail["values"] hold the scaled problem and
+    its solution."""
     import cvxpy as cp
 
     from designer.exact import delay_margin_s
 
     t0 = time.perf_counter()
-    if not (math.isfinite(delay_bound_s) and delay_bound_s > 0):
-        raise ParameterError(f"delay_bound_s must be finite and > 0, got {delay_bound_s!r}")
+    lmis = whole_car_lmis(vertices, delay_bound_s=delay_bound_s, gamma2=gamma2)
+    vx, s = lmis.loops, lmis.scaling
     labels = tuple(v.label for v in vertices)
-    n_c = vertices[0].plant.n_corners
-    s = default_scaling(vertices, delay_bound_s)
-    tau = delay_bound_s * s.time_rad_per_s
-    vx = [_scale(v, s) for v in vertices]
-    ell = warp_direction(vx[0].A, vx[0].B2)
-    warp_gain = [0.0] * len(vx)
-    if ell is not None:
-        if len(vx) != 1:
-            raise ParameterError("a full car's certificate takes one loop at a time (its warp "
-                                 "equilibrium depends on the gains: module doc)")
-        reduced = [remove_warp(v, ell, tau) for v in vx]
-        vx, warp_gain = [r[0] for r in reduced], [r[1] for r in reduced]
-    n, n_w = vx[0].A.shape[0], vx[0].B1.shape[1]
-    size = 4 * n + n_w + n_c
+    n, n_w, n_z = vx[0].A.shape[0], vx[0].B1.shape[1], vx[0].C1.shape[0]
+    size = 4 * n + n_w + n_z
     margins = tuple(float(delay_margin_s(v.A, v.B2 @ v.F)) / s.time_rad_per_s for v in vx)
 
     def result(**kw) -> WholeCarCertificate:
@@ -427,33 +475,18 @@ def certify_vertices(vertices: Sequence[Vertex], *, delay_bound_s: float,
     if prescreen and min(margins) <= delay_bound_s:
         # Unstable at an admissible constant delay: no certificate can exist (designer.lmi).
         return result(is_feasible=False, status="prescreened_unstable")
-    g2 = gamma2 * s.disturbance / math.sqrt(s.time_rad_per_s)
     N = len(vx)
     X: dict[str, Any] = {k: [cp.Variable((n, n), symmetric=k in "PQ") for _ in range(N)]
                          for k in "PQRST"}
     X.update({k: cp.Variable((n, n)) for k in "UVW"})
-    g = cp.Variable(nonneg=True)  # gamma_1^2 (scaled) on the road velocities
-    mu = cp.Variable(nonneg=True)  # the weight of the warp input w2 (full car)
-    sel_w = np.diag([1.0] * n_c + [0.0] * (n_w - n_c))
-    sel_2 = np.eye(n_w) - sel_w
-    X["g"] = g * sel_w + mu * sel_2
-    pairs = [(i, j) for i in range(N) for j in range(i, N)]
+    g = cp.Variable(nonneg=True)  # gamma_1^2 (scaled)
+    mu = cp.Variable(nonneg=True) if lmis.has_warp else 0.0  # the weight of w2
+    X.update(g=g, g11=lmis.weight(g, mu))
     eps = SDP_STRICTNESS
-    cons = []
-    for i, j in pairs:
-        M = pi_hat(i, j, X, vx, tau_bar=tau, bmat=cp.bmat)
-        cons.append(-(M + M.T) / 2 - eps * np.eye(size) >> 0)
-    gh2 = ell is None  # a road warp's static deflection has no energy-to-peak bound
-    if gh2:
-        for i in range(N):
-            for c in range(n_c):
-                C2 = vx[i].C2[c]
-                cons.append(X["P"][i] - (g / g2 ** 2) * (C2.T @ C2) - eps * np.eye(n) >> 0)
-    if n_w == n_c:
-        cons.append(mu == 0)
-    # ||z1||^2 < g ||w||^2 + mu ||w2||^2 <= (g + mu |B1' l|^2) ||w||^2 (remove_warp).
-    bound = g + mu * max(warp_gain) ** 2
-    problem = cp.Problem(cp.Minimize(bound), cons)
+    pis, gh2 = lmis.blocks(X, cp.bmat)
+    cons = [-(M + M.T) / 2 - eps * np.eye(size) >> 0 for M in pis]
+    cons += [G - eps * np.eye(n) >> 0 for G in gh2]
+    problem = cp.Problem(cp.Minimize(g), cons)
     n_variables = sum(v.shape[0] * (v.shape[0] + 1) // 2 if v.attributes["symmetric"] else v.size
                       for v in problem.variables())  # free scalars
     tols = ("tol_gap_abs", "tol_gap_rel", "tol_feas", "tol_infeas_abs", "tol_infeas_rel")
@@ -464,28 +497,20 @@ def certify_vertices(vertices: Sequence[Vertex], *, delay_bound_s: float,
                           **dict.fromkeys(tols, SOLVER_TOL))
             status = str(problem.status)
         except cp.error.SolverError:
-            status = "solver_failed"  # one BMW load case; Clarabel's defaults fail there too
+            status = "solver_failed"
     # An inaccurate solution may still be a certificate: the numpy re-check decides.
     if status not in ("optimal", "optimal_inaccurate"):
         return result(is_feasible=False, status="infeasible" if status.startswith("infeasible")
                       else "solver_failed", n_variables=n_variables)
-    vals = {k: [np.asarray(x.value) for x in X[k]] for k in "PQRST"}
-    g_val, mu_val = max(float(g.value), 0.0), max(float(mu.value), 0.0)
-    vals.update({k: np.asarray(X[k].value) for k in "UVW"}, g=g_val * sel_w + mu_val * sel_2)
-    margins_np = []
-    for i, j in pairs:
-        M = pi_hat(i, j, vals, vx, tau_bar=tau, bmat=np.block)
-        margins_np.append(-np.linalg.eigvalsh((M + M.T) / 2)[-1])
-    for i in range(N):
-        if gh2:
-            for c in range(n_c):
-                C2 = vx[i].C2[c]
-                margins_np.append(np.linalg.eigvalsh(vals["P"][i] - g_val / g2 ** 2 * C2.T @ C2)[0])
-        margins_np.append(np.linalg.eigvalsh(vals["Q"][i])[0])
-    margin = float(min(margins_np))
+    vals: dict[str, Any] = {k: [np.asarray(x.value) for x in X[k]] for k in "PQRST"}
+    g_val = max(float(g.value), 0.0)
+    mu_val = max(float(mu.value), 0.0) if lmis.has_warp else 0.0
+    vals.update({k: np.asarray(X[k].value) for k in "UVW"}, g=g_val,
+                g11=lmis.weight(g_val, mu_val))
+    margin = lmis.margin(vals)
+    detail = {"lmis": lmis, "values": vals} if keep_matrices else {}
     if margin < NUMPY_MARGIN:
         return result(is_feasible=False, status="numpy_check_failed", numpy_margin=margin,
-                      n_variables=n_variables)
-    gamma1 = math.sqrt(g_val + mu_val * max(warp_gain) ** 2) * s.output / s.disturbance
-    return result(is_feasible=True, gamma1=gamma1, status="optimal", numpy_margin=margin,
-                  n_variables=n_variables)
+                      n_variables=n_variables, detail=detail)
+    return result(is_feasible=True, gamma1=lmis.gamma1(g_val), status="optimal",
+                  numpy_margin=margin, n_variables=n_variables, detail=detail)
