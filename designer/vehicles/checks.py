@@ -271,6 +271,13 @@ def unknown_keys(where: str, keys: set[str], known: set[str]) -> None:
         raise InputError(f"{where}: unknown key {key!r}{hint}")
 
 
+def missing_keys(where: str, keys: set[str], required: set[str]) -> None:
+    """InputError naming every key of `required` not in `keys`."""
+    missing = sorted(required - keys)
+    if missing:
+        raise InputError(f"{where}: missing key(s) {', '.join(missing)}")
+
+
 def read_header(data: dict, source: str, top_keys: set[str], *, foreign_table: str,
                 foreign: str) -> str:
     """The name of any parsed vehicle file: no unknown top-level key, `name` and `source`

@@ -28,7 +28,11 @@ def _preset(name: str) -> Vehicle | WholeCar:
     frozen)."""
     if name == PAPER_VEHICLE_NAME:
         return PAPER_VEHICLE
-    data, source = preset_tables()[name], f"vehicle preset {name!r}"
+    return _from_tables(preset_tables()[name], f"vehicle preset {name!r}")
+
+
+def _from_tables(data: dict, source: str) -> Vehicle | WholeCar:
+    """What the parsed tables of a vehicle file describe: a whole car or a quarter car."""
     return whole_car_from_tables(data, source=source) if is_whole_car(data) \
         else vehicle_from_tables(data, source=source)
 
@@ -51,9 +55,8 @@ def load(name_or_path: str | os.PathLike | None = None) -> Vehicle | WholeCar:
         return PAPER_VEHICLE
     if isinstance(name_or_path, str) and name_or_path in preset_tables():
         return _preset(name_or_path)
-    data, source = _file_tables(name_or_path, presets=f"a preset ({', '.join(preset_tables())})")
-    return whole_car_from_tables(data, source=source) if is_whole_car(data) \
-        else vehicle_from_tables(data, source=source)
+    return _from_tables(*_file_tables(name_or_path,
+                                      presets=f"a preset ({', '.join(preset_tables())})"))
 
 
 def load_vehicle(name_or_path: str | None) -> Vehicle:

@@ -64,6 +64,7 @@ from designer.vehicles.checks import (
     check_delay_bound,
     check_dynamics,
     check_scale,
+    missing_keys,
     parse,
     preset_tables,
     range_masses,
@@ -205,9 +206,7 @@ def vehicle_from_tables(data: dict, *, source: str) -> Vehicle:
     qc = read_table(data, "quarter_car", source, required=True)
     car_keys = {f.name for f in fields(QuarterCar)}
     unknown_keys(where, set(qc), car_keys)
-    missing = sorted(car_keys - set(qc))
-    if missing:
-        raise InputError(f"{where}: missing key(s) {', '.join(missing)}")
+    missing_keys(where, set(qc), car_keys)
     numbers = {k: scaled_number(qc[k], f"{where} {k}", k, nonnegative=True)
                for k in sorted(car_keys)}
     try:

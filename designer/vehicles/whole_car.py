@@ -96,6 +96,7 @@ from designer.vehicles.checks import (
     check_bounds,
     check_delay_bound,
     check_dynamics,
+    missing_keys,
     parse,
     read_extras,
     read_header,
@@ -593,12 +594,6 @@ def _unknown(where: str, keys: set[str], known: set[str], *,
     unknown_keys(where, keys, known)
 
 
-def _missing(where: str, keys: set[str], required: set[str]) -> None:
-    missing = sorted(required - keys)
-    if missing:
-        raise InputError(f"{where}: missing key(s) {', '.join(missing)}")
-
-
 def _numbers(table: dict, keys: set[str], where: str) -> dict[str, float]:
     """The numbers of `keys` present in `table`: positions signed, the damping of the tyre and
     the anti-roll bar >= 0, everything else > 0."""
@@ -617,7 +612,7 @@ def _axle(body: dict, axle: str, source: str, *, full: bool) -> Axle:
     known = _AXLE_REQUIRED | ({"anti_roll_bar_n_m_per_rad"} if full else set())
     _unknown(where, set(table), known,
              full_only=set() if full else {"anti_roll_bar_n_m_per_rad"})
-    _missing(where, set(table), _AXLE_REQUIRED)
+    missing_keys(where, set(table), _AXLE_REQUIRED)
     try:
         return Axle(**_numbers(table, known, where))
     except ParameterError as exc:
@@ -633,7 +628,7 @@ def _load_cases(data: dict, source: str, *, full: bool) -> tuple[LoadCase, ...]:
     for i, entry in enumerate(raw):
         where = f"{source} [[load_cases]] #{i + 1}"
         _unknown(where, set(entry), _LOAD_CASE)
-        _missing(where, set(entry), _LOAD_CASE)
+        missing_keys(where, set(entry), _LOAD_CASE)
         name = files.string(entry["name"], f"{where} name")
         if not name.strip():
             raise InputError(f"{where} name must not be empty")
@@ -647,7 +642,7 @@ def _load_cases(data: dict, source: str, *, full: bool) -> tuple[LoadCase, ...]:
             at = f"{where} mass #{j + 1}"
             known = _MASS_REQUIRED | ({"y_m"} if full else set())
             _unknown(at, set(m), known, full_only=set() if full else {"y_m"})
-            _missing(at, set(m), _MASS_REQUIRED | ({"y_m"} if full else set()))
+            missing_keys(at, set(m), _MASS_REQUIRED | ({"y_m"} if full else set()))
             try:
                 points.append(PointMass(**_numbers(m, known, at)))
             except ParameterError as exc:
@@ -678,14 +673,14 @@ def whole_car_from_tables(data: dict, *, source: str) -> WholeCar:
     known = _BODY_REQUIRED | _BODY_OPTIONAL | _AXLES_SET | (_BODY_FULL_ONLY if full else set())
     _unknown(where, set(body), known, full_only=set() if full else _BODY_FULL_ONLY)
     required = _BODY_REQUIRED | (_BODY_FULL_ONLY if full else set())
-    _missing(where, set(body) - _AXLES_SET, required)
+    missing_keys(where, set(body) - _AXLES_SET, required)
     numbers = _numbers(body, (required | _BODY_OPTIONAL) - {"kind"}, where)
     front, rear = (_axle(body, axle, source, full=full) for axle in AXLES)
 
     where = f"{source} [design]"
     design = read_table(data, "design", source, required=True)
     _unknown(where, set(design), _DESIGN)
-    _missing(where, set(design), _DESIGN)
+    missing_keys(where, set(design), _DESIGN)
     ranges = []
     for key in ("front_sprung_mass_range_kg", "rear_sprung_mass_range_kg"):
         ranges.append(read_mass_range(design, key, where))
