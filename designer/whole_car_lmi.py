@@ -72,7 +72,13 @@ Conditioning as designer/lmi.py: time in units of tau_bar, deflections in units 
 corner's body and tyre frequencies, the body's rotation rates by the corner lever arms, each
 force by m_u omega_0; one scalar sigma_w, sigma_z (a per-channel scaling of w or z1 would
 change the gain). Solved by Clarabel through cvxpy; accepted only if every block rebuilt in
-numpy is definite by NUMPY_MARGIN (designer.lmi's margins).
+numpy is definite by NUMPY_MARGIN (designer.lmi's margins). Verdicts: "infeasible" is
+Clarabel's infeasibility certificate; a solver failure or a failed re-check becomes
+"infeasible" only if designer.lmi's auxiliary problem (`auxiliary_beta`) misses by more than
+BETA_DECISIVE, else it stays a failure, never a number. The BMW's empty and driver cases are
+infeasible by beta = 0.95 and 0.74 (scaled units, strictness 1e-5): no strictness or
+tolerance an independent code might choose would certify them (the driver case was a
+Clarabel failure under the earlier warp weight).
 """
 
 from __future__ import annotations
@@ -89,7 +95,7 @@ import numpy as np
 
 from designer.errors import ParameterError
 from designer.gains import Gains
-from designer.lmi import NUMPY_MARGIN, SDP_STRICTNESS, pi_hat
+from designer.lmi import BETA_DECISIVE, NUMPY_MARGIN, SDP_STRICTNESS, pi_hat
 from designer.parameters import (
     DEFAULT_GAMMA2,
     GRAVITY_M_PER_S2,
@@ -430,6 +436,7 @@ class WholeCarCertificate:
     lmi_size: int
     n_variables: int
     delay_margin_s: tuple[float, ...] = ()
+    beta: float = math.nan
     detail: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
     def to_json_dict(self) -> dict[str, Any]:
@@ -440,8 +447,52 @@ class WholeCarCertificate:
                 "numpy_margin": num(self.numpy_margin), "solve_time_s": self.solve_time_s,
                 "loops": list(self.labels), "delay_bound_s": self.delay_bound_s,
                 "gamma2": self.gamma2, "n_states": self.n_states, "lmi_size": self.lmi_size,
-                "n_variables": self.n_variables,
+                "n_variables": self.n_variables, "beta": num(self.beta),
                 "delay_margin_s": [num(d) for d in self.delay_margin_s]}
+
+
+def _variables(lmis: WholeCarLMIs) -> dict[str, Any]:
+    """The LMIs' cvxpy variables: P..T per vertex, U, V, W, g (gamma_1^2, scaled), mu (the
+    weight of w2, full car) and the weight g11 built from them."""
+    import cvxpy as cp
+
+    n = lmis.loops[0].A.shape[0]
+    X: dict[str, Any] = {k: [cp.Variable((n, n), symmetric=k in "PQ") for _ in lmis.loops]
+                         for k in "PQRST"}
+    X.update({k: cp.Variable((n, n)) for k in "UVW"})
+    X.update(g=cp.Variable(nonneg=True), mu=cp.Variable(nonneg=True) if lmis.has_warp else 0.0)
+    X["g11"] = lmis.weight(X["g"], X["mu"])
+    return X
+
+
+def _solve(problem) -> str:
+    """Clarabel at SOLVER_TOL: cvxpy's status, or "solver_failed"."""
+    import cvxpy as cp
+
+    tols = ("tol_gap_abs", "tol_gap_rel", "tol_feas", "tol_infeas_abs", "tol_infeas_rel")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        try:
+            problem.solve(solver=cp.CLARABEL, max_iter=SOLVER_MAX_ITER,
+                          **dict.fromkeys(tols, SOLVER_TOL))
+        except cp.error.SolverError:
+            return "solver_failed"
+    return str(problem.status)
+
+
+def auxiliary_beta(lmis: WholeCarLMIs) -> float:
+    """designer.lmi's auxiliary problem on the whole car: the smallest beta with every
+    Pi-hat below beta I and every (39) block above -beta I, gamma_1 free; > 0 means the LMIs
+    are infeasible by that much (scaled units); nan if the solver fails."""
+    import cvxpy as cp
+
+    X = _variables(lmis)
+    beta = cp.Variable()
+    pis, gh2 = lmis.blocks(X, cp.bmat)
+    cons = [beta * np.eye(M.shape[0]) - (M + M.T) / 2 >> 0 for M in pis]
+    cons += [G + beta * np.eye(G.shape[0]) >> 0 for G in gh2]
+    status = _solve(cp.Problem(cp.Minimize(beta), cons))
+    return float(beta.value) if status in ("optimal", "optimal_inaccurate") else math.nan
 
 
 def certify_vertices(vertices: Sequence[Vertex], *, delay_bound_s: float,
@@ -475,13 +526,8 @@ def certify_vertices(vertices: Sequence[Vertex], *, delay_bound_s: float,
     if prescreen and min(margins) <= delay_bound_s:
         # Unstable at an admissible constant delay: no certificate can exist (designer.lmi).
         return result(is_feasible=False, status="prescreened_unstable")
-    N = len(vx)
-    X: dict[str, Any] = {k: [cp.Variable((n, n), symmetric=k in "PQ") for _ in range(N)]
-                         for k in "PQRST"}
-    X.update({k: cp.Variable((n, n)) for k in "UVW"})
-    g = cp.Variable(nonneg=True)  # gamma_1^2 (scaled)
-    mu = cp.Variable(nonneg=True) if lmis.has_warp else 0.0  # the weight of w2
-    X.update(g=g, g11=lmis.weight(g, mu))
+    X = _variables(lmis)
+    g, mu = X["g"], X["mu"]
     eps = SDP_STRICTNESS
     pis, gh2 = lmis.blocks(X, cp.bmat)
     cons = [-(M + M.T) / 2 - eps * np.eye(size) >> 0 for M in pis]
@@ -489,19 +535,21 @@ def certify_vertices(vertices: Sequence[Vertex], *, delay_bound_s: float,
     problem = cp.Problem(cp.Minimize(g), cons)
     n_variables = sum(v.shape[0] * (v.shape[0] + 1) // 2 if v.attributes["symmetric"] else v.size
                       for v in problem.variables())  # free scalars
-    tols = ("tol_gap_abs", "tol_gap_rel", "tol_feas", "tol_infeas_abs", "tol_infeas_rel")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)
-        try:
-            problem.solve(solver=cp.CLARABEL, max_iter=SOLVER_MAX_ITER,
-                          **dict.fromkeys(tols, SOLVER_TOL))
-            status = str(problem.status)
-        except cp.error.SolverError:
-            status = "solver_failed"
+    status = _solve(problem)
+
+    def not_certified(failure: str, **kw) -> WholeCarCertificate:
+        # Clarabel's infeasibility certificate stands; a failure is decided by the auxiliary
+        # beta where it is decisively positive (designer.lmi), else it stays a failure.
+        if failure == "infeasible":
+            return result(is_feasible=False, status=failure, n_variables=n_variables, **kw)
+        beta = auxiliary_beta(lmis)
+        return result(is_feasible=False, n_variables=n_variables, beta=beta,
+                      status="infeasible" if beta > BETA_DECISIVE else failure, **kw)
+
     # An inaccurate solution may still be a certificate: the numpy re-check decides.
     if status not in ("optimal", "optimal_inaccurate"):
-        return result(is_feasible=False, status="infeasible" if status.startswith("infeasible")
-                      else "solver_failed", n_variables=n_variables)
+        return not_certified("infeasible" if status.startswith("infeasible")
+                             else "solver_failed")
     vals: dict[str, Any] = {k: [np.asarray(x.value) for x in X[k]] for k in "PQRST"}
     g_val = max(float(g.value), 0.0)
     mu_val = max(float(mu.value), 0.0) if lmis.has_warp else 0.0
@@ -510,7 +558,6 @@ def certify_vertices(vertices: Sequence[Vertex], *, delay_bound_s: float,
     margin = lmis.margin(vals)
     detail = {"lmis": lmis, "values": vals} if keep_matrices else {}
     if margin < NUMPY_MARGIN:
-        return result(is_feasible=False, status="numpy_check_failed", numpy_margin=margin,
-                      n_variables=n_variables, detail=detail)
+        return not_certified("numpy_check_failed", numpy_margin=margin, detail=detail)
     return result(is_feasible=True, gamma1=lmis.gamma1(g_val), status="optimal",
                   numpy_margin=margin, n_variables=n_variables, detail=detail)

@@ -19,6 +19,7 @@ from designer.parameters import PAPER_CAR
 from designer.vehicles import load_whole_car
 from designer.whole_car_exact import exact_whole_car, hinf
 from designer.whole_car_lmi import (
+    auxiliary_beta,
     body_scale_vertices,
     certify_vertices,
     load_case_vertex,
@@ -233,6 +234,21 @@ def test_the_bmws_verdict_is_honest():
     cert = certify_vertices([full], delay_bound_s=TAU)
     assert cert.is_feasible
     assert cert.gamma1 >= exact_whole_car([full], np.linspace(0, TAU, 3)).max_hinf
+
+
+def test_the_auxiliary_beta_measures_infeasibility():
+    """What decides a solver failure (designer.whole_car_lmi.certify_vertices): the auxiliary
+    beta is negative for certified gains and positive for gains the LMIs cannot certify
+    though their loop is stable to 75 ms (the published gains times 2.6 on the half car)."""
+    car = load_whole_car("paper-half-car")
+    betas = []
+    for factor, status in ((1.0, "optimal"), (2.6, "infeasible")):
+        v = load_case_vertex(car, dataclasses.replace(GAINS, K=GAINS.K * factor),
+                             car.load_case(None))
+        cert = certify_vertices([v], delay_bound_s=TAU)
+        assert cert.status == status and cert.delay_margin_s[0] > TAU
+        betas.append(auxiliary_beta(whole_car_lmis([v], delay_bound_s=TAU)))
+    assert betas[0] < -0.5 and betas[1] > 0.1
 
 
 @pytest.mark.parametrize("argv, message", [
