@@ -206,7 +206,8 @@ def test_pool_workers_end_when_their_parent_is_killed_by_sigkill(context, tmp_pa
 def test_an_interrupted_design_writes_the_best_gains_once_and_its_workers_end(sig, group,
                                                                              tmp_path):
     out = tmp_path / "g.json"
-    proc = start(["designer", "design", "--method", "ga", "--population", "8", "--generations",
+    # population 4: two LMI solves per worker before the first generation's line
+    proc = start(["designer", "design", "--method", "ga", "--population", "4", "--generations",
                   "100000", "--workers", "2", "--out", str(out)], tmp_path)
     workers = []
     try:
@@ -254,7 +255,8 @@ def test_sigterm_before_any_gains_were_evaluated_writes_nothing_and_ends_at_once
         kill_all(workers)
 
 
-SWEEPS = {"envelope": ["--reduced"], "report": ["--reduced"],
+# --smoke: the smallest run that still has many pool tasks left after the first
+SWEEPS = {"envelope": ["--smoke"], "report": ["--smoke"],
           "compare": ["--controllers", "paper-state,skyhook", "--masses", "256,384", "--tests", "2"]}
 
 
@@ -282,7 +284,8 @@ def test_sigterm_ends_the_workers_of_a_validate_pool_at_once(command, tmp_path):
 
 
 def test_sigterm_during_the_bench_throughput_ends_its_spawned_workers(tmp_path):
-    proc = start(["designer", "bench", "--repeats", "3", "--processes", "2"], tmp_path)
+    # one repeat: the serial phase is not under test (the throughput phase runs 8 all the same)
+    proc = start(["designer", "bench", "--repeats", "1", "--processes", "2"], tmp_path)
     workers = []
     try:
         deadline = time.monotonic() + TIMEOUT_S
