@@ -48,26 +48,20 @@ import numpy as np
 from suite import files
 from suite.errors import ControllerError, InputError
 
-GENERATION_TOOL = "suspension-validation designer export-fmu"
+_GENERATION_TOOL = "suspension-validation designer export-fmu"
 # The FMU's variables: inputs y1..yp take value references 1..p; these are the others.
-OUTPUT_VR = 0
-MASS_VR = 1000
-TIME_VR = 1001  # FMI 3.0's independent variable
-OUTPUT_NAME = "u"
-MASS_PARAMETER = "sprung_mass_kg"
+_OUTPUT_VR = 0
+_MASS_VR = 1000
+_TIME_VR = 1001  # FMI 3.0's independent variable
+_OUTPUT_NAME = "u"
+_MASS_PARAMETER = "sprung_mass_kg"
 # An FMU is a zip of a few files; an exported one is a few kB (with its binary ~20 kB).
-MAX_FMU_BYTES = 64 << 20
+_MAX_FMU_BYTES = 64 << 20
 # Unpacked, an FMU's modelDescription.xml and all its members together may hold at most this
 # [bytes]: a zip bomb (a few hundred kB that inflate to GB) is refused from its directory
 # before anything is inflated. zipfile stops reading a member at its declared size.
-MAX_MODEL_DESCRIPTION_BYTES = 16 << 20
-MAX_FMU_UNPACKED_BYTES = 512 << 20
-
-
-# An FMU that misbehaves while running (a status other than OK or Warning, a call that fails)
-# raises suite.errors.ControllerError naming the FMI function, the status and the FMU's last
-# log line; designer.controllers.checked_call adds the controller and the step (exit 4).
-FmuError = ControllerError
+_MAX_MODEL_DESCRIPTION_BYTES = 16 << 20
+_MAX_FMU_UNPACKED_BYTES = 512 << 20
 
 
 # -- export ------------------------------------------------------------------------------------
@@ -121,7 +115,7 @@ def discrete_law(spec: Any, *, control_period_s: float | None = None,
             raise InputError("a static gain acts at every call: it takes no control period")
         if mass_kg is not None:
             raise InputError("static gains are scheduled inside the FMU (its parameter "
-                             f"{MASS_PARAMETER}): give no mass")
+                             f"{_MASS_PARAMETER}): give no mass")
         masses = tuple(float(m) for m in spec.vertex_sprung_mass_kg)
         empty = np.zeros((0, 0))
         return DiscreteLaw(
@@ -538,7 +532,7 @@ def _fmi3_stubs() -> str:
     """A definition returning an error (NULL for an instantiation) for every FMI 3.0 function
     of the standard's header that the controller does not implement: an importer may look
     every one up."""
-    text = (fmi_headers_dir() / "fmi3FunctionTypes.h").read_text()
+    text = (_fmi_headers_dir() / "fmi3FunctionTypes.h").read_text()
     text = re.sub(r"/\*.*?\*/", "", text, flags=re.S)
     stubs = []
     for ret, name, params in re.findall(r"typedef\s+(fmi3Status|fmi3Instance)\s+(fmi3\w+)TYPE"
@@ -573,13 +567,13 @@ def c_source(law: DiscreteLaw, ident: str, guid: str, *, fmi_version: int = 2) -
                        for i in range(2) for k in "ABCD")
     masses = law.vertex_sprung_mass_kg or (1.0, 2.0)
     period = law.period_s or 0.0
-    fill = {"NAME": law.name.replace("*/", "* /"), "TOOL": GENERATION_TOOL,
+    fill = {"NAME": law.name.replace("*/", "* /"), "TOOL": _GENERATION_TOOL,
             "PERIOD_TEXT": f"{period!r} s" if period else "any length",
             "N": str(law.order), "P": str(law.inputs),
             "SCHEDULED": "1" if law.vertex_sprung_mass_kg else "0", "PERIOD": repr(period),
             "GUID": guid, "ARRAYS": arrays, "M0": repr(masses[0]), "M1": repr(masses[1]),
-            "DEFAULT_MASS": repr(float(law.default_mass_kg)), "OUTPUT_VR": str(OUTPUT_VR),
-            "MASS_VR": str(MASS_VR), "TIME_VR": str(TIME_VR), "V": str(fmi_version),
+            "DEFAULT_MASS": repr(float(law.default_mass_kg)), "OUTPUT_VR": str(_OUTPUT_VR),
+            "MASS_VR": str(_MASS_VR), "TIME_VR": str(_TIME_VR), "V": str(fmi_version),
             "FMI_VERSION": f"{fmi_version}.0", **_API[fmi_version]}
     if fmi_version == 3:
         fill["FMI3_STUBS"] = _fmi3_stubs()
@@ -598,7 +592,7 @@ def model_description(law: DiscreteLaw, ident: str, guid: str, *, description: s
         f'variability="continuous" description="measurement y = C_y x, row {i + 1}">\n'
         f'      <Real start="0"/>\n    </ScalarVariable>' for i in range(p))
     scheduled = law.vertex_sprung_mass_kg is not None
-    mass = (f'    <ScalarVariable name="{MASS_PARAMETER}" valueReference="{MASS_VR}" '
+    mass = (f'    <ScalarVariable name="{_MASS_PARAMETER}" valueReference="{_MASS_VR}" '
             f'causality="parameter" variability="fixed" initial="exact" description="the '
             f'sprung mass the gains are scheduled on (vertices '
             f'{law.vertex_sprung_mass_kg[0]:g} and {law.vertex_sprung_mass_kg[1]:g} kg)">\n'
@@ -611,7 +605,7 @@ def model_description(law: DiscreteLaw, ident: str, guid: str, *, description: s
                   if law.period_s else "")
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName={quoteattr(law.name)} guid="{guid}"
-  description={quoteattr(description)} generationTool="{GENERATION_TOOL}"
+  description={quoteattr(description)} generationTool="{_GENERATION_TOOL}"
   variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="{ident}" canHandleVariableCommunicationStepSize="{
       'false' if law.period_s else 'true'}" canNotUseMemoryManagementFunctions="true">
@@ -624,7 +618,7 @@ def model_description(law: DiscreteLaw, ident: str, guid: str, *, description: s
     <Unit name="kg"><BaseUnit kg="1"/></Unit>
   </UnitDefinitions>
 {experiment}  <ModelVariables>
-    <ScalarVariable name="{OUTPUT_NAME}" valueReference="{OUTPUT_VR}" causality="output" variability="{
+    <ScalarVariable name="{_OUTPUT_NAME}" valueReference="{_OUTPUT_VR}" causality="output" variability="{
         'continuous' if law.period_s is None else 'discrete'}" description="actuator force">
       <Real unit="N"/>
     </ScalarVariable>
@@ -652,19 +646,19 @@ def _model_description_3(law: DiscreteLaw, ident: str, guid: str, *, description
         f'    <Float64 name="y{i + 1}" valueReference="{i + 1}" causality="input" '
         f'variability="continuous" start="0" description="measurement y = C_y x, row {i + 1}"/>'
         for i in range(p))
-    mass = (f'    <Float64 name="{MASS_PARAMETER}" valueReference="{MASS_VR}" '
+    mass = (f'    <Float64 name="{_MASS_PARAMETER}" valueReference="{_MASS_VR}" '
             f'causality="parameter" variability="fixed" start="{law.default_mass_kg!r}" '
             f'unit="kg" description="the sprung mass the gains are scheduled on"/>'
             if scheduled else "")
     dependencies = " ".join(str(i + 1) for i in range(p))
-    initial = dependencies + (f" {MASS_VR}" if scheduled else "")
+    initial = dependencies + (f" {_MASS_VR}" if scheduled else "")
     experiment = (f'  <DefaultExperiment startTime="0" stepSize="{law.period_s!r}"/>\n'
                   if law.period_s else "")
     variability = "continuous" if law.period_s is None else "discrete"
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="3.0" modelName={quoteattr(law.name)}
   instantiationToken="{guid}" description={quoteattr(description)}
-  generationTool="{GENERATION_TOOL}" variableNamingConvention="flat">
+  generationTool="{_GENERATION_TOOL}" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="{ident}" canHandleVariableCommunicationStepSize="{
       'false' if law.period_s else 'true'}"/>
   <UnitDefinitions>
@@ -673,22 +667,22 @@ def _model_description_3(law: DiscreteLaw, ident: str, guid: str, *, description
     <Unit name="s"><BaseUnit s="1"/></Unit>
   </UnitDefinitions>
 {experiment}  <ModelVariables>
-    <Float64 name="time" valueReference="{TIME_VR}" causality="independent"
+    <Float64 name="time" valueReference="{_TIME_VR}" causality="independent"
       variability="continuous" unit="s"/>
-    <Float64 name="{OUTPUT_NAME}" valueReference="{OUTPUT_VR}" causality="output" variability="{
+    <Float64 name="{_OUTPUT_NAME}" valueReference="{_OUTPUT_VR}" causality="output" variability="{
         variability}" unit="N" description="actuator force"/>
 {inputs}
 {mass}
   </ModelVariables>
   <ModelStructure>
-    <Output valueReference="{OUTPUT_VR}" dependencies="{dependencies}"/>
-    <InitialUnknown valueReference="{OUTPUT_VR}" dependencies="{initial}"/>
+    <Output valueReference="{_OUTPUT_VR}" dependencies="{dependencies}"/>
+    <InitialUnknown valueReference="{_OUTPUT_VR}" dependencies="{initial}"/>
   </ModelStructure>
 </fmiModelDescription>
 """
 
 
-def fmi_headers_dir() -> Path:
+def _fmi_headers_dir() -> Path:
     """The FMI 2.0/3.0 C headers fmpy ships (BSD-2, Modelica Association)."""
     try:
         import fmpy
@@ -698,7 +692,7 @@ def fmi_headers_dir() -> Path:
     return Path(fmpy.__file__).parent / "c-code"
 
 
-def platform_folder() -> str:
+def _platform_folder() -> str:
     """The FMI 2.0 binaries folder of this platform (linux64, darwin64, win64)."""
     import platform
     import sys
@@ -722,7 +716,7 @@ def compile_binary(source: str, ident: str) -> bytes:
         src, lib = Path(tmp) / f"{ident}.c", Path(tmp) / f"{ident}.so"
         src.write_text(source, encoding="utf-8")
         command = [compiler, "-shared", "-fPIC", "-O2", "-ffp-contract=off", "-std=c99",
-                   "-I", str(fmi_headers_dir()), str(src), "-o", str(lib), "-lm"]
+                   "-I", str(_fmi_headers_dir()), str(src), "-o", str(lib), "-lm"]
         done = subprocess.run(command, capture_output=True, text=True, timeout=120)
         if done.returncode != 0:
             first = next((line for line in done.stderr.splitlines() if ": error:" in line),
@@ -741,7 +735,7 @@ def fmu_bytes(xml: str, ident: str, source: str, *, binary: bytes | None = None,
         if fmi_version == 3:
             z.writestr("sources/buildDescription.xml", _BUILD_DESCRIPTION.format(ident=ident))
         if binary is not None:
-            folder = platform_folder() if fmi_version == 2 else _platform_tuple()
+            folder = _platform_folder() if fmi_version == 2 else _platform_tuple()
             z.writestr(f"binaries/{folder}/{ident}.so", binary)
     return buffer.getvalue()
 
@@ -779,7 +773,7 @@ class Exported:
     fmi_version: int = 2
 
 
-def validation_problems(data: bytes) -> list[str]:
+def _validation_problems(data: bytes) -> list[str]:
     """fmpy.validation.validate_fmu of an FMU's bytes (its modelDescription.xml against the
     schema, variable names, model structure, start values, units)."""
     from fmpy.validation import validate_fmu
@@ -815,7 +809,7 @@ def export_fmu(spec: Any, path: str | os.PathLike, *, control_period_s: float | 
                             f"suspension suite: u = C x_c + D y", fmi_version=fmi_version)
     data = fmu_bytes(xml, ident, source, fmi_version=fmi_version,
                      binary=compile_binary(source, ident) if binary else None)
-    problems = validation_problems(data)
+    problems = _validation_problems(data)
     if problems:
         raise InputError(f"the exported FMU fails fmpy's validation ({len(problems)} "
                          f"problem(s)): {problems[0]}")
@@ -825,11 +819,11 @@ def export_fmu(spec: Any, path: str | os.PathLike, *, control_period_s: float | 
                                 os.path.dirname(os.path.realpath(mapping_path)))
                 if mapping_path is not None else Path(path).name),
         "C_y": np.asarray(law.C_y).tolist(),
-        "inputs": [f"y{i + 1}" for i in range(law.inputs)], "output": OUTPUT_NAME}
+        "inputs": [f"y{i + 1}" for i in range(law.inputs)], "output": _OUTPUT_NAME}
     if law.period_s is not None:
         mapping["control_period_s"] = law.period_s
     if law.vertex_sprung_mass_kg is not None:
-        mapping["scheduling_parameter"] = MASS_PARAMETER
+        mapping["scheduling_parameter"] = _MASS_PARAMETER
     vehicle = getattr(spec, "extra", {}).get("vehicle")
     if vehicle is not None:
         mapping["vehicle"] = vehicle
@@ -907,7 +901,7 @@ class FmuProgram:
         key = (self.path, self.sha256)
         folder = _UNPACKED.get(key)
         if folder is None:
-            data = files.read_bytes(self.path, what="FMU", max_bytes=MAX_FMU_BYTES)
+            data = files.read_bytes(self.path, what="FMU", max_bytes=_MAX_FMU_BYTES)
             if hashlib.sha256(data).hexdigest() != self.sha256:
                 raise InputError(f"FMU {self.path!r} changed since it was named")
             folder = Path(tempfile.mkdtemp(dir=_temp_root()))
@@ -936,7 +930,7 @@ def read_fmu(path: str | os.PathLike, *, where: str) -> FmuProgram:
     from fmpy import read_model_description
 
     resolved = Path(path).resolve()
-    data = files.read_bytes(resolved, what=f"{where}: FMU", max_bytes=MAX_FMU_BYTES)
+    data = files.read_bytes(resolved, what=f"{where}: FMU", max_bytes=_MAX_FMU_BYTES)
     try:
         with zipfile.ZipFile(io.BytesIO(data)) as z:
             description = z.getinfo("modelDescription.xml").file_size
@@ -944,10 +938,10 @@ def read_fmu(path: str | os.PathLike, *, where: str) -> FmuProgram:
     except (zipfile.BadZipFile, KeyError):
         raise InputError(f"{where}: {str(path)!r} is not an FMU (a zip file with a "
                          f"modelDescription.xml)") from None
-    if description > MAX_MODEL_DESCRIPTION_BYTES or unpacked > MAX_FMU_UNPACKED_BYTES:
+    if description > _MAX_MODEL_DESCRIPTION_BYTES or unpacked > _MAX_FMU_UNPACKED_BYTES:
         raise InputError(f"{where}: {str(path)!r} unpacks to {unpacked} bytes (its "
                          f"modelDescription.xml {description}), above the caps of "
-                         f"{MAX_FMU_UNPACKED_BYTES} and {MAX_MODEL_DESCRIPTION_BYTES} bytes")
+                         f"{_MAX_FMU_UNPACKED_BYTES} and {_MAX_MODEL_DESCRIPTION_BYTES} bytes")
     try:
         md = read_model_description(io.BytesIO(data), validate=False)
     except Exception as exc:  # fmpy raises many kinds for a malformed description
@@ -985,9 +979,10 @@ class FmuInstance:
     """One instance of an FMU stepped as a controller: `reset()` (re)instantiates and
     initialises it (setting the scheduling parameter, if mapped, to the scheduling mass);
     `step(t_s, y)` sets the inputs to y, reads the output u and does one step of the control
-    period. Every FMI call's status is checked: anything but OK or Warning is FmuError naming
-    the function, the status and the FMU's last log message. Calls go to the binary through
-    ctypes arrays made once (fmpy's wrappers build lists at every call)."""
+    period. Every FMI call's status is checked: anything but OK or Warning is a
+    ControllerError naming the function, the status and the FMU's last log message
+    (designer.controllers.checked_call adds the controller and the step: exit 4). Calls go to
+    the binary through ctypes arrays made once (fmpy's wrappers build lists at every call)."""
 
     def __init__(self, program: FmuProgram, *, inputs: tuple[int, ...], output: int,
                  period_s: float, parameter: tuple[int, float] | None, name: str):
@@ -1005,7 +1000,7 @@ class FmuInstance:
     def _check(self, function: str, status: int) -> None:
         if status > 1:
             last = f"; the FMU logged: {self._log[-1]}" if self._log else ""
-            raise FmuError(f"{function} returned {_STATUS.get(status, status)}{last}")
+            raise ControllerError(f"{function} returned {_STATUS.get(status, status)}{last}")
 
     def _logger(self, *args) -> None:
         # FMI 2: (env, instance, status, category, message); FMI 3: (env, status, category,
@@ -1084,18 +1079,18 @@ class FmuInstance:
                 fmu.enterInitializationMode()
             fmu.exitInitializationMode()
         except FMICallException as exc:
-            raise FmuError(f"{exc.function} returned {_STATUS.get(exc.status, exc.status)}"
+            raise ControllerError(f"{exc.function} returned {_STATUS.get(exc.status, exc.status)}"
                            + (f"; the FMU logged: {self._log[-1]}" if self._log else "")
                            ) from None
-        except FmuError:
+        except ControllerError:
             raise
         except Exception as exc:
-            raise FmuError(f"instantiating it failed ({type(exc).__name__}: "
+            raise ControllerError(f"instantiating it failed ({type(exc).__name__}: "
                            f"{str(exc).splitlines()[0][:160] if str(exc) else ''})") from None
 
     def step(self, t_s: float, y: np.ndarray) -> float:
         if self._fmu is None:
-            raise FmuError("step before reset")
+            raise ControllerError("step before reset")
         c = self._fmu.component
         values = self._in
         for i in range(self._n):
@@ -1111,7 +1106,7 @@ class FmuInstance:
                 ctypes.byref(flags[0]), ctypes.byref(flags[1]), ctypes.byref(flags[2]),
                 ctypes.byref(self._last)))
             if flags[1].value:
-                raise FmuError("fmi3DoStep asked to terminate the simulation")
+                raise ControllerError("fmi3DoStep asked to terminate the simulation")
         else:
             self._check(f"{name}SetReal", self._set(c, self._in_vr, self._n, values))
             self._check(f"{name}GetReal", self._get(c, self._out_vr, 1, self._out))

@@ -51,8 +51,8 @@ from suite.signals import deferred_sigint
 
 # Gains, controller and vehicle files are a few kB (a designed gains file with its history is
 # ~10 kB); anything above this is not one of them.
-MAX_INPUT_BYTES = 1 << 20
-UNBOUNDED = "inf"
+_MAX_INPUT_BYTES = 1 << 20
+_UNBOUNDED = "inf"
 
 # -- JSON ----------------------------------------------------------------------------------
 
@@ -78,7 +78,7 @@ def json_value(obj: Any) -> Any:
         if math.isnan(x):
             return None
         if math.isinf(x):
-            return UNBOUNDED if x > 0 else "-" + UNBOUNDED
+            return _UNBOUNDED if x > 0 else "-" + _UNBOUNDED
         return x
     if obj is None or isinstance(obj, str):
         return obj
@@ -96,8 +96,8 @@ def number_or_unbounded(value: Any) -> float:
     """A number of the JSON convention back to float: "inf" -> inf, null -> nan."""
     if value is None:
         return math.nan
-    if value in (UNBOUNDED, "-" + UNBOUNDED):
-        return math.inf if value == UNBOUNDED else -math.inf
+    if value in (_UNBOUNDED, "-" + _UNBOUNDED):
+        return math.inf if value == _UNBOUNDED else -math.inf
     return float(value)
 
 
@@ -254,8 +254,8 @@ def check_distinct(outputs: Mapping[str, str | os.PathLike | None],
 # -- file names built from names in files ------------------------------------------------------
 
 # A file name the suite builds from a name found in a file (a controller's, a vehicle's, a load
-# case's) keeps these characters and at most this many; anything else is cleaned (below).
-FILE_NAME_CHARACTERS = "A-Z a-z 0-9 . _ - + @"
+# case's) keeps A-Z a-z 0-9 . _ - + @ and at most this many characters; anything else is
+# cleaned (below).
 MAX_FILE_NAME = 200
 _UNSAFE_RUN = re.compile(r"(?:[^A-Za-z0-9._+@-]|\.{2,})+")
 _HASH_CHARS = 12
@@ -263,7 +263,7 @@ _HASH_CHARS = 12
 
 def safe_file_name(name: str, suffix: str = "") -> str:
     """`name` + `suffix` as one file name that stays in its folder: every run of characters
-    outside FILE_NAME_CHARACTERS (a `/`, NUL, a control character, a space, any non-ASCII
+    outside A-Z a-z 0-9 . _ - + @ (a `/`, NUL, a control character, a space, any non-ASCII
     letter) and every `..` becomes one `_`, leading dots and dashes and trailing dots go, and
     the name is cut to MAX_FILE_NAME characters. A name that had to change gets `~` and 12
     hex digits of the SHA-256 of the original name before the suffix, so that two names
@@ -656,7 +656,7 @@ def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     return out
 
 
-def read_text(path: str | os.PathLike, *, what: str, max_bytes: int = MAX_INPUT_BYTES) -> str:
+def read_text(path: str | os.PathLike, *, what: str, max_bytes: int = _MAX_INPUT_BYTES) -> str:
     """The text of an input file, or InputError naming the file: missing, not a regular file,
     larger than `max_bytes`, or not UTF-8."""
     data = read_bytes(path, what=what, max_bytes=max_bytes)
@@ -666,7 +666,7 @@ def read_text(path: str | os.PathLike, *, what: str, max_bytes: int = MAX_INPUT_
         raise InputError(f"{what} {str(path)!r} is not UTF-8 text (byte {exc.start})") from None
 
 
-def read_bytes(path: str | os.PathLike, *, what: str, max_bytes: int = MAX_INPUT_BYTES,
+def read_bytes(path: str | os.PathLike, *, what: str, max_bytes: int = _MAX_INPUT_BYTES,
                error: type[InputError] = InputError) -> bytes:
     """The bytes of an input file, or `error` naming the file: missing, not a regular file (a
     FIFO or device would block or never end: refused before it is opened), or larger than
@@ -703,7 +703,7 @@ def parse_json(text: str, *, source: str) -> Any:
         raise InputError(f"{source}: {exc}") from None
 
 
-def read_json(path: str | os.PathLike, *, what: str, max_bytes: int = MAX_INPUT_BYTES) -> Any:
+def read_json(path: str | os.PathLike, *, what: str, max_bytes: int = _MAX_INPUT_BYTES) -> Any:
     """A strict JSON input file, parsed (`read_text` then `parse_json`)."""
     return parse_json(read_text(path, what=what, max_bytes=max_bytes), source=f"{what} {str(path)!r}")
 
@@ -752,12 +752,12 @@ def number(value: Any, where: str, *, positive: bool = False, nonnegative: bool 
 # Entries of a gains, controller or measurement matrix: the paper's gains are ~1e4 and a fast
 # controller pole ~1e5; beyond 1e12 products overflow towards inf in the analysis (a C entry of
 # 1e308 overflowed in K C and printed numpy's warnings before a message naming no file).
-MAX_MATRIX_ENTRY = 1e12
+_MAX_MATRIX_ENTRY = 1e12
 
 
 def matrix(value: Any, where: str, *, rows: int | None = None, cols: int | None = None
            ) -> np.ndarray:
-    """A non-empty rectangular matrix of finite numbers of magnitude at most MAX_MATRIX_ENTRY
+    """A non-empty rectangular matrix of finite numbers of magnitude at most _MAX_MATRIX_ENTRY
     given as nested lists (rows x cols when given), or InputError naming `where`."""
     if not isinstance(value, list) or not value or not all(isinstance(r, list) for r in value):
         raise InputError(f"{where} must be a matrix (a list of rows), got "
@@ -771,11 +771,11 @@ def matrix(value: Any, where: str, *, rows: int | None = None, cols: int | None 
     if rows is not None and out.shape[0] != rows or cols is not None and out.shape[1] != cols:
         want = f"{rows if rows is not None else 'n'} x {cols if cols is not None else 'm'}"
         raise InputError(f"{where} must be {want}, got {out.shape[0]} x {out.shape[1]}")
-    big = np.argwhere(np.abs(out) > MAX_MATRIX_ENTRY)
+    big = np.argwhere(np.abs(out) > _MAX_MATRIX_ENTRY)
     if big.size:
         i, j = big[0]
         raise InputError(f"{where}[{i}][{j}] is {float(out[i, j])!r}, beyond the cap of "
-                         f"{MAX_MATRIX_ENTRY:g} on a matrix entry")
+                         f"{_MAX_MATRIX_ENTRY:g} on a matrix entry")
     return out
 
 

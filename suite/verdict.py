@@ -129,10 +129,10 @@ class Verdict:
 
 
 # The terminal width of the suite's tables (validate.present.formats.TERMINAL_WIDTH).
-WIDTH = 100
+_WIDTH = 100
 
 
-def verdict_line(verdicts: Sequence[Verdict], *, width: int = WIDTH) -> str:
+def verdict_line(verdicts: Sequence[Verdict], *, width: int = _WIDTH) -> str:
     """The verdict a command ends with: one sentence starting "verdict: ", wrapped to `width`
     as every sentence of the tables is (continuations indented two spaces)."""
     import textwrap

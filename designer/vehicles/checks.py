@@ -48,10 +48,10 @@ PRESET_PACKAGE = "designer.data.vehicles"
 # A vehicle file with this table is a half or full car (designer.vehicles.whole_car).
 WHOLE_CAR_TABLE = "whole_car"
 QUARTER_CAR_TABLE = "quarter_car"
-ROAD_CLASSES = ("B", "C", "D")
+_ROAD_CLASSES = ("B", "C", "D")
 EFFECT_KEYS = ("one_sided_tyre", "bump_stops", "actuator_force_limit", "actuator_lag")
 # The effects that act through an [actuator] number, and that number.
-EFFECT_NEEDS = (("actuator_force_limit", "force_limit_n"), ("actuator_lag", "lag_s"))
+_EFFECT_NEEDS = (("actuator_force_limit", "force_limit_n"), ("actuator_lag", "lag_s"))
 
 
 @dataclass(frozen=True)
@@ -92,7 +92,7 @@ class VehicleExtras:
     def _check_extras(self, where: str) -> None:
         """ParameterError: an effect on without the [actuator] number it acts through, or an
         actuator or scenario number outside its scale (naming `where`)."""
-        for name, needs in EFFECT_NEEDS:
+        for name, needs in _EFFECT_NEEDS:
             if getattr(self, name) and getattr(self.actuator, needs) is None:
                 raise ParameterError(f"{name} = true needs [actuator] {needs}")
         for key, value in {**asdict(self.actuator), **asdict(self.scenario)}.items():
@@ -130,7 +130,7 @@ KEY_BOUNDS: dict[str, tuple[float, float]] = {
 }
 # Passive eigenvalue moduli [rad/s] and least damping ratio of a passive mode.
 FREQUENCY_BOUNDS_RAD_PER_S = (0.1, 1000.0)
-MIN_DAMPING_RATIO = 1e-3
+_MIN_DAMPING_RATIO = 1e-3
 # tau_bar omega_max at most this [rad]: (GENERATOR_MAX_SIZE // 4 - 1) / CHEB_NODES_PER_RADIAN
 # of designer.exact (tested to agree).
 MAX_DELAY_RADIANS = 28.0
@@ -160,7 +160,7 @@ def check_bounds(where: str, key: str, value: float, *, shown: str | None = None
     return value
 
 
-def passive_modes(car: QuarterCar) -> tuple[np.ndarray, np.ndarray]:
+def _passive_modes(car: QuarterCar) -> tuple[np.ndarray, np.ndarray]:
     """(moduli [rad/s], damping ratios) of the eigenvalues of the passive quarter car's A."""
     from designer.model import plant
 
@@ -172,7 +172,7 @@ def passive_modes(car: QuarterCar) -> tuple[np.ndarray, np.ndarray]:
 def max_delay_bound_s(car: QuarterCar, mass_range: MassRange) -> float:
     """The largest delay bound [s] the suite takes for the car over its range: 1 s, or
     MAX_DELAY_RADIANS over the largest passive eigenvalue modulus if that is less."""
-    omega = max(float(np.max(passive_modes(car.with_sprung_mass(m))[0]))
+    omega = max(float(np.max(_passive_modes(car.with_sprung_mass(m))[0]))
                 for m in range_masses(car, mass_range))
     return min(KEY_BOUNDS["delay_bound_s"][1], MAX_DELAY_RADIANS / omega)
 
@@ -193,7 +193,7 @@ def check_dynamics(car: QuarterCar, masses: Sequence[float], *, where: str,
     lo, hi = FREQUENCY_BOUNDS_RAD_PER_S
     for m in masses:
         at = car.with_sprung_mass(m)
-        moduli, ratios = passive_modes(at)
+        moduli, ratios = _passive_modes(at)
         keys = (f"{name('sprung_mass_kg')} {m:g}, unsprung_mass_kg {at.unsprung_mass_kg:g}, "
                 f"suspension_stiffness_n_per_m {at.suspension_stiffness_n_per_m:g}, "
                 f"tyre_stiffness_n_per_m {at.tyre_stiffness_n_per_m:g}, "
@@ -204,9 +204,9 @@ def check_dynamics(car: QuarterCar, masses: Sequence[float], *, where: str,
                              f"rad/s, outside [{lo:g}, {hi:g}] rad/s (the time scales the "
                              f"integrators and the LMI scaling are built for; "
                              f"{SCALE_MODULE}): {keys}")
-        if ratios.min() < MIN_DAMPING_RATIO:
+        if ratios.min() < _MIN_DAMPING_RATIO:
             raise InputError(f"{where}: the passive car has a mode damped {ratios.min():.3g} of "
-                             f"critical, below {MIN_DAMPING_RATIO:g} (it would ring through "
+                             f"critical, below {_MIN_DAMPING_RATIO:g} (it would ring through "
                              f"every run): {keys}")
 
 
@@ -344,7 +344,7 @@ def read_extras(data: dict, source: str) -> dict[str, Any]:
     eff = read_table(data, "effects", source, required=False)
     unknown_keys(where, set(eff), set(EFFECT_KEYS))
     effects = {k: boolean(v, f"{where} {k}") for k, v in eff.items()}
-    for key, needs in EFFECT_NEEDS:
+    for key, needs in _EFFECT_NEEDS:
         if effects.get(key) and getattr(actuator, needs) is None:
             raise InputError(f"{where} {key} = true needs [actuator] {needs}")
     where = f"{source} [scenario]"
@@ -354,8 +354,8 @@ def read_extras(data: dict, source: str) -> dict[str, Any]:
     for key, value in sc.items():
         if key == "random_road_class":
             cls = files.string(value, f"{where} {key}").strip().upper()
-            if cls not in ROAD_CLASSES:
-                raise InputError(f"{where} {key} must be one of {', '.join(ROAD_CLASSES)}, "
+            if cls not in _ROAD_CLASSES:
+                raise InputError(f"{where} {key} must be one of {', '.join(_ROAD_CLASSES)}, "
                                  f"got {value!r}")
             scenario_values[key] = cls
         else:

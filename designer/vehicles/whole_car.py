@@ -111,11 +111,11 @@ from suite.errors import InputError
 KINDS = ("half", "full")
 FULL_CAR_CORNERS = ("front_left", "front_right", "rear_left", "rear_right")
 HALF_CAR_CORNERS = ("front", "rear")
-AXLES = ("front", "rear")
-EMPTY_LOAD_CASE_NAME = "empty"
+_AXLES = ("front", "rear")
+_EMPTY_LOAD_CASE_NAME = "empty"
 # The triangle inequality of principal moments is checked with this relative slack: the
 # eigenvalues of a tensor of ~1e3 kg m^2 carry rounding of ~1e-13 of it.
-INERTIA_TRIANGLE_SLACK = 1e-12
+_INERTIA_TRIANGLE_SLACK = 1e-12
 
 
 @dataclass(frozen=True)
@@ -224,7 +224,7 @@ class LoadCase:
                            for p in self.masses]}
 
 
-EMPTY_LOAD_CASE = LoadCase(EMPTY_LOAD_CASE_NAME)
+EMPTY_LOAD_CASE = LoadCase(_EMPTY_LOAD_CASE_NAME)
 
 
 @dataclass(frozen=True)
@@ -389,8 +389,8 @@ class WholeCar(VehicleExtras):
             raise ParameterError(f"cg_height_m {self.cg_height_m:g} m must be above the wheel "
                                  f"centres (wheel_radius_m {self.wheel_radius_m:g} m)")
         names = [lc.name for lc in self.load_cases]
-        if EMPTY_LOAD_CASE_NAME in names:
-            raise ParameterError(f"load case name {EMPTY_LOAD_CASE_NAME!r} is reserved (nothing "
+        if _EMPTY_LOAD_CASE_NAME in names:
+            raise ParameterError(f"load case name {_EMPTY_LOAD_CASE_NAME!r} is reserved (nothing "
                                  f"added; it always exists)")
         if len(set(names)) != len(names):
             raise ParameterError(f"load case names must differ, got {names}")
@@ -429,12 +429,12 @@ class WholeCar(VehicleExtras):
     @property
     def load_case_names(self) -> tuple[str, ...]:
         """"empty" and every load case of the file, in file order."""
-        return (EMPTY_LOAD_CASE_NAME, *(lc.name for lc in self.load_cases))
+        return (_EMPTY_LOAD_CASE_NAME, *(lc.name for lc in self.load_cases))
 
     def load_case(self, name: str | None) -> LoadCase:
         """The load case called `name` ("empty" or None: nothing added); InputError naming the
         valid ones otherwise."""
-        if name is None or name == EMPTY_LOAD_CASE_NAME:
+        if name is None or name == _EMPTY_LOAD_CASE_NAME:
             return EMPTY_LOAD_CASE
         for lc in self.load_cases:
             if lc.name == name:
@@ -512,7 +512,7 @@ def _check_inertia(inertia: np.ndarray, *, what: str) -> None:
     if principal[0] <= 0:
         raise ParameterError(f"{what}: the inertia tensor is not positive definite "
                              f"(principal moments {principal.tolist()} kg m^2)")
-    if principal[2] > (principal[0] + principal[1]) * (1 + INERTIA_TRIANGLE_SLACK):
+    if principal[2] > (principal[0] + principal[1]) * (1 + _INERTIA_TRIANGLE_SLACK):
         raise ParameterError(f"{what}: principal moments {', '.join(f'{p:.6g}' for p in principal)} "
                              f"kg m^2 violate the triangle inequality I_1 + I_2 >= I_3 of a "
                              f"rigid body (a yaw inertia of the whole vehicle rather than of the "
@@ -582,7 +582,7 @@ _LOAD_CASE = {"name", "masses"}
 _MASS_REQUIRED = {"mass_kg", "x_m", "z_m"}
 _SIGNED = {"seat_x_m", "seat_y_m", "x_m", "y_m", "z_m"}
 _ZERO_OK = {"tyre_damping_n_s_per_m", "anti_roll_bar_n_m_per_rad"}
-_AXLES_SET = set(AXLES)
+_AXLES_SET = set(_AXLES)
 
 
 def _unknown(where: str, keys: set[str], known: set[str], *,
@@ -675,7 +675,7 @@ def whole_car_from_tables(data: dict, *, source: str) -> WholeCar:
     required = _BODY_REQUIRED | (_BODY_FULL_ONLY if full else set())
     missing_keys(where, set(body) - _AXLES_SET, required)
     numbers = _numbers(body, (required | _BODY_OPTIONAL) - {"kind"}, where)
-    front, rear = (_axle(body, axle, source, full=full) for axle in AXLES)
+    front, rear = (_axle(body, axle, source, full=full) for axle in _AXLES)
 
     where = f"{source} [design]"
     design = read_table(data, "design", source, required=True)
@@ -695,15 +695,15 @@ def whole_car_from_tables(data: dict, *, source: str) -> WholeCar:
                        **numbers, **extras)
     except ParameterError as exc:
         raise InputError(f"{source}: {exc}") from None
-    check_corner_scale(car, where=source)
+    _check_corner_scale(car, where=source)
     return car
 
 
-def check_corner_scale(car: WholeCar, *, where: str) -> None:
+def _check_corner_scale(car: WholeCar, *, where: str) -> None:
     """Each axle's quarter car at the ends of its design range and at every corner's static
     mass in every load case passes designer.vehicles.checks' time-scale checks, and the delay bound
     its cap for every one of them; InputError naming `where` and the axle otherwise."""
-    for axle in AXLES:
+    for axle in _AXLES:
         r = car.design.mass_range(axle)
         masses = [r.min_kg, r.max_kg]
         for lc in (EMPTY_LOAD_CASE, *car.load_cases):
@@ -731,7 +731,7 @@ def _check_body_modes(car: WholeCar, *, where: str) -> None:
     series = springs * tyres / (springs + tyres)
     modes = [("pitch_inertia_kg_m2", car.pitch_inertia_kg_m2, loaded.corner_x_m, 0.0)]
     if car.is_full:
-        bars = sum(car.axle(a).anti_roll_bar_n_m_per_rad for a in AXLES)
+        bars = sum(car.axle(a).anti_roll_bar_n_m_per_rad for a in _AXLES)
         modes.append(("roll_inertia_kg_m2", car.roll_inertia_kg_m2, loaded.corner_y_m, bars))
     for key, inertia, arm, bar in modes:
         fast = math.sqrt((float(springs @ arm ** 2) + bar) / inertia)

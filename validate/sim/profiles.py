@@ -17,7 +17,7 @@ The first column is the distance along the road (unit m or km), strictly increas
 further column is a track `z` or `z@Y m` (Y its lateral offset [m], positive to the left),
 elevation in m or mm. An empty cell or `nan` is a missing sample (NaN).
 
-OpenCRG (`read_crg`, through the optional `pyopencrg`, `pip install .[roads]`): the file is
+OpenCRG (`_read_crg`, through the optional `pyopencrg`, `pip install .[roads]`): the file is
 read with pyopencrg's consistency checks, and OpenCRG's modifiers (the file's
 $ROAD_CRG_MODS, or OpenCRG's defaults without one) are applied as OpenCRG does
 (`CrgRoad.apply_mods()`): without them a reader differs from OpenCRG's own C library by the
@@ -37,8 +37,8 @@ What a file can make this module do: read that one file, nothing else. Before it
 the file must be a regular file (a FIFO or a device would block or never end) of at most
 MAX_PROFILE_BYTES; an OpenCRG file that refers to another file ($ROAD_CRG_FILE) is refused
 (give the data file itself). After parsing, every number is bounded: at most MAX_SAMPLES
-samples along and MAX_GRID_CELLS cells in all, distances within MAX_DISTANCE_M, lateral
-offsets within MAX_OFFSET_M, elevations (after OpenCRG's modifiers) within MAX_ELEVATION_M,
+samples along and _MAX_GRID_CELLS cells in all, distances within _MAX_DISTANCE_M, lateral
+offsets within _MAX_OFFSET_M, elevations (after OpenCRG's modifiers) within _MAX_ELEVATION_M,
 so that a run's work and its arithmetic stay bounded (validate.sim.budget caps the steps).
 A CSV may start with a UTF-8 byte order mark and end its lines in CRLF.
 """
@@ -59,14 +59,14 @@ from validate.errors import RoadError
 #: Fills of missing samples (module docstring).
 FILLS = ("linear", "crg")
 #: Units of the CSV header, as SI factors.
-DISTANCE_UNITS = {"m": 1.0, "km": 1e3}
-ELEVATION_UNITS = {"m": 1.0, "mm": 1e-3}
+_DISTANCE_UNITS = {"m": 1.0, "km": 1e3}
+_ELEVATION_UNITS = {"m": 1.0, "mm": 1e-3}
 #: A sample grid is uniform when every distance lies within this fraction of a step of
 #: x_0 + i dx (float rounding of printed distances is ~1e-10 of a step; a gap or a repeated
 #: row is a whole step).
-UNIFORM_RTOL = 1e-6
+_UNIFORM_RTOL = 1e-6
 #: A lateral offset within this distance [m] of a track is that track (float rounding).
-LATERAL_ATOL_M = 1e-9
+_LATERAL_ATOL_M = 1e-9
 #: The start of a run a profile's numbers leave out [s] (validate.scenarios.road): the car
 #: starts at rest as if from a flat road, and that start fades with the slowest closed-loop
 #: mode: the passive body mode (damping ratio 0.19 at 1.2 Hz on the paper's car) by e^-1.4 in
@@ -78,10 +78,10 @@ DEFAULT_LEAD_IN_S = 1.0
 #: and far inside float range, so differences and squares of them stay finite.
 MAX_PROFILE_BYTES = 64 << 20
 MAX_SAMPLES = 2_000_000
-MAX_GRID_CELLS = 20_000_000
-MAX_DISTANCE_M = 1e7
-MAX_OFFSET_M = 1e3
-MAX_ELEVATION_M = 1e4
+_MAX_GRID_CELLS = 20_000_000
+_MAX_DISTANCE_M = 1e7
+_MAX_OFFSET_M = 1e3
+_MAX_ELEVATION_M = 1e4
 
 _CELL = re.compile(r"^\s*(?P<name>[^\[\]]*?)\s*\[\s*(?P<unit>[^\[\]]*?)\s*\]\s*$")
 _TRACK = re.compile(r"^z(?:@(?P<offset>[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*m)?$")
@@ -106,10 +106,10 @@ class RoadProfile:
 
     @property
     def sample_interval_m(self) -> float | None:
-        """The distance between samples [m] when they are uniform (UNIFORM_RTOL), else None."""
+        """The distance between samples [m] when they are uniform (_UNIFORM_RTOL), else None."""
         x = self.distance_m
         dx = (x[-1] - x[0]) / (x.size - 1)
-        uniform = np.abs(x - (x[0] + np.arange(x.size) * dx)) <= UNIFORM_RTOL * dx
+        uniform = np.abs(x - (x[0] + np.arange(x.size) * dx)) <= _UNIFORM_RTOL * dx
         return float(dx) if bool(np.all(uniform)) else None
 
     def track(self, offset_m: float) -> np.ndarray:
@@ -117,13 +117,13 @@ class RoadProfile:
         the two tracks around it; RoadError outside the tracks' lateral range."""
         v = self.offsets_m
         lo, hi = float(v[0]), float(v[-1])
-        if not (math.isfinite(offset_m) and lo - LATERAL_ATOL_M <= offset_m <= hi + LATERAL_ATOL_M):
+        if not (math.isfinite(offset_m) and lo - _LATERAL_ATOL_M <= offset_m <= hi + _LATERAL_ATOL_M):
             where = (f"one track at {lo:g} m" if v.size == 1
                      else f"tracks from {lo:g} m to {hi:g} m")
             raise RoadError(f"road {self.source}: no track at lateral offset {offset_m:g} m "
                             f"(the file has {where}; positive is left)")
         near = int(np.argmin(np.abs(v - offset_m)))
-        if abs(v[near] - offset_m) <= LATERAL_ATOL_M:
+        if abs(v[near] - offset_m) <= _LATERAL_ATOL_M:
             return self.elevation_m[near]
         j = int(np.searchsorted(v, offset_m))
         w = (offset_m - v[j - 1]) / (v[j] - v[j - 1])
@@ -167,9 +167,9 @@ def _check_samples(source: str, samples: int, cells: int) -> None:
     if samples > MAX_SAMPLES:
         raise RoadError(f"road {source}: {samples} samples along the road, over the cap of "
                         f"{MAX_SAMPLES}")
-    if cells > MAX_GRID_CELLS:
+    if cells > _MAX_GRID_CELLS:
         raise RoadError(f"road {source}: {cells} elevation cells, over the cap of "
-                        f"{MAX_GRID_CELLS}")
+                        f"{_MAX_GRID_CELLS}")
 
 
 def check_grid(source: str, distance_m: np.ndarray, elevation_m: np.ndarray,
@@ -179,27 +179,27 @@ def check_grid(source: str, distance_m: np.ndarray, elevation_m: np.ndarray,
     if distance_m.size < 2:
         raise RoadError(f"road {source}: {distance_m.size} sample(s); a profile needs at least 2")
     _check_samples(source, distance_m.size, elevation_m.size)
-    bad = ~(np.abs(distance_m) <= MAX_DISTANCE_M)
+    bad = ~(np.abs(distance_m) <= _MAX_DISTANCE_M)
     if bad.any():
         i = int(np.argmax(bad))
         raise RoadError(f"road {source}: distance of sample {i + 1} is {float(distance_m[i])!r} "
-                        f"m, beyond the cap of +/-{MAX_DISTANCE_M:g} m")
-    bad = ~(np.abs(offsets_m) <= MAX_OFFSET_M)
+                        f"m, beyond the cap of +/-{_MAX_DISTANCE_M:g} m")
+    bad = ~(np.abs(offsets_m) <= _MAX_OFFSET_M)
     if bad.any():
         raise RoadError(f"road {source}: a track's lateral offset is "
                         f"{float(offsets_m[np.argmax(bad)])!r} m, beyond the cap of "
-                        f"+/-{MAX_OFFSET_M:g} m")
+                        f"+/-{_MAX_OFFSET_M:g} m")
     steps = np.diff(distance_m)
     if np.any(steps <= 0):
         i = int(np.argmax(steps <= 0))
         raise RoadError(f"road {source}: distance is not increasing: {distance_m[i]:g} m then "
                         f"{distance_m[i + 1]:g} m (samples {i + 1} and {i + 2})")
-    big = np.abs(elevation_m) > MAX_ELEVATION_M  # NaN (missing) compares False
+    big = np.abs(elevation_m) > _MAX_ELEVATION_M  # NaN (missing) compares False
     if big.any():
         k, i = (int(a[0]) for a in np.nonzero(big))
         raise RoadError(f"road {source}: elevation {float(elevation_m[k, i])!r} m at distance "
                         f"{float(distance_m[i]):g} m is beyond the cap of +/-"
-                        f"{MAX_ELEVATION_M:g} m")
+                        f"{_MAX_ELEVATION_M:g} m")
 
 
 def _header_cell(source: str, text: str, column: int) -> tuple[str, str]:
@@ -228,19 +228,19 @@ def read_csv(path: str | Path) -> RoadProfile:
         raise RoadError(f"road {source}: the header has {len(header)} column; it needs distance "
                         f"and at least one track, comma-separated (e.g. 'distance [m],z [mm]')")
     name, unit = _header_cell(source, header[0], 1)
-    if name != "distance" or unit not in DISTANCE_UNITS:
+    if name != "distance" or unit not in _DISTANCE_UNITS:
         raise RoadError(f"road {source}: header column 1 must be 'distance [m]' or "
                         f"'distance [km]', got {header[0].strip()!r}")
-    scale_x = DISTANCE_UNITS[unit]
+    scale_x = _DISTANCE_UNITS[unit]
     offsets, scales, stated = [], [], [f"distance [{unit}]"]
     for c, cell in enumerate(header[1:], 2):
         name, unit = _header_cell(source, cell, c)
         track = _TRACK.match(name.replace(" ", ""))
-        if track is None or unit not in ELEVATION_UNITS:
+        if track is None or unit not in _ELEVATION_UNITS:
             raise RoadError(f"road {source}: header column {c} {cell.strip()!r} is not a track: "
                             f"'z [m]', 'z [mm]' or 'z@Y m [m]' (Y the lateral offset [m])")
         offsets.append(float(track.group("offset") or 0.0))
-        scales.append(ELEVATION_UNITS[unit])
+        scales.append(_ELEVATION_UNITS[unit])
         stated.append(cell.strip())
     if len(set(offsets)) != len(offsets):
         raise RoadError(f"road {source}: two tracks at the same lateral offset")
@@ -266,7 +266,7 @@ def read_csv(path: str | Path) -> RoadProfile:
                        ", ".join(stated), "csv")
 
 
-def read_crg(path: str | Path, *, fill_nan: str | None = None) -> RoadProfile:
+def _read_crg(path: str | Path, *, fill_nan: str | None = None) -> RoadProfile:
     """An OpenCRG file through pyopencrg, checked, with OpenCRG's modifiers applied (module
     docstring); NaN cells stay NaN unless `fill_nan` is "linear" or "crg"."""
     source = str(path)
@@ -328,7 +328,7 @@ def read_profile(path: str | Path, *, fill_nan: str | None = None) -> RoadProfil
     if fill_nan is not None and fill_nan not in FILLS:
         raise RoadError(f"fill_nan must be one of {', '.join(FILLS)} or None, got {fill_nan!r}")
     if Path(path).suffix.lower() == ".crg":
-        return read_crg(path, fill_nan=fill_nan)
+        return _read_crg(path, fill_nan=fill_nan)
     if fill_nan == "crg":
         raise RoadError(f"road {path}: the crg fill is OpenCRG's own modifier, for .crg files "
                         f"(use linear)")
