@@ -503,7 +503,8 @@ def _controller_markdown(c: Controller, sprung_mass_kg: float) -> list[str]:
             timing = (f"discrete, dt {spec.dt_s:g} s" if spec.is_discrete else "continuous")
             return [f"**{c.name}** (linear dynamic controller of order {spec.order}, {timing}; "
                     f"y = C_y x with C_y {spec.C_y.shape[0]} x 4)", "", *note]
-        return [f"**{c.name}** (Python controller {spec.target})", "", *note]
+        what = "FMU" if c.kind == "fmu" else "Python"
+        return [f"**{c.name}** ({what} controller {spec.factory.describe()})", "", *note]
     g = c.gains
     n = g.C.shape[0]
     lines = [f"**{c.name}** ({g.name}, {g.feedback} feedback; y = C x with C {n} x 4)", "",

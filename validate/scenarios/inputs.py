@@ -76,12 +76,12 @@ class Names:
         name = self(keyword)
         if not checks.is_number(value):
             checks.number(name, value)  # raises: not a number at all
+        bound = " and > 0" if positive else " and >= 0" if nonnegative else ""
         try:
             x = float(value)
-        except (OverflowError, ValueError):
-            x = math.nan
+        except (OverflowError, ValueError):  # an int beyond the largest float: show it, not nan
+            raise InputError(f"{name} must be finite{bound}, got {checks.show(value)}") from None
         if not (math.isfinite(x) and (not positive or x > 0) and (not nonnegative or x >= 0)):
-            bound = " and > 0" if positive else " and >= 0" if nonnegative else ""
             raise InputError(f"{name} must be finite{bound}, got {self.given(keyword, x)}")
         return x
 
