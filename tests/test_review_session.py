@@ -4,6 +4,7 @@ on real files (in-process through main(argv), or a subprocess where the process 
 small sizes: a coarse bump, one road, two frequencies."""
 
 import json
+import os
 import textwrap
 from pathlib import Path
 
@@ -53,3 +54,45 @@ def test_an_integer_beyond_a_float_in_the_api_is_named_not_shown_as_nan():
     with pytest.raises(InputError, match=r"mass_kg must be finite and > 0, got 1000000") as e:
         validate.bump(["passive"], mass_kg=10**400)
     assert "nan" not in str(e.value)
+
+
+# Failures in files this session does not own: strict xfail until their owner fixes them (an
+# XPASS fails the run, so the marker must then go).
+@pytest.mark.xfail(strict=True, reason="owner DUP: designer/fmu.py c_source")
+def test_a_controller_name_cannot_end_the_comment_of_an_exported_fmus_c_source(tmp_path, capsys):
+    """designer/fmu.py c_source writes the name into a /* */ comment with '*/' replaced, but a
+    backslash before a newline splices the lines before comments are read: '*\\<newline>/'
+    ends the comment and what follows is compiled into the FMU (a constructor that calls
+    system() ran when the library was loaded). Owner DUP: designer/fmu.py:576."""
+    gains = tmp_path / "g.json"
+    gains.write_text(json.dumps({**PAPER_STATE, "name": 'x *\\\n/ __attribute__((constructor)) '
+                                 'static void pwn(void) { system("touch PWNED"); } /*'}))
+    out = tmp_path / "c.fmu"
+    code, _, err = run("designer", ["export-fmu", "--gains", str(gains), "--out", str(out)],
+                       capsys)
+    if code != EXIT_OK:  # refusing such a name is a fix too
+        assert code == 2 and len(err.strip().splitlines()) == 1, err
+        return
+    import zipfile
+    with zipfile.ZipFile(out) as z:
+        (source,) = [z.read(n).decode() for n in z.namelist() if n.endswith(".c")]
+    spliced = source.replace("\\\n", "")  # translation phase 2, before comments are removed
+    assert "system(" not in spliced[spliced.index("*/"):], spliced[:400]
+
+
+@pytest.mark.xfail(strict=True, reason="owner DUP: suite/files.py _lock")
+def test_a_users_file_where_a_lock_would_go_is_neither_truncated_nor_deleted(tmp_path, capsys):
+    """The lock `.NAME.lock` beside an output folder is opened, truncated, written with the pid
+    and deleted, whatever it was: a user's `.out.lock` is lost, and one that is a hard link of
+    their thesis.tex truncates the thesis to a pid. Owner DUP: suite/files.py:452-471 (take
+    only an empty or pid-only file with one link, else refuse naming it)."""
+    thesis = tmp_path / "thesis.tex"
+    thesis.write_text("my thesis\n")
+    os.link(thesis, tmp_path / ".a.lock")
+    (tmp_path / ".b.lock").write_text("notes of mine\n")
+    for name in "ab":
+        code, _, err = run("validate", ["compare", "--controllers", "skyhook", "--masses", "1e9",
+                                        "--out", str(tmp_path / name)], capsys)
+        assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert thesis.read_text() == "my thesis\n"
+    assert (tmp_path / ".b.lock").read_text() == "notes of mine\n"
