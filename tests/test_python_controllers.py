@@ -111,7 +111,8 @@ OTHER_VEHICLES = {"ctms-bus": ["--mass", "2500"], "commonroad-bmw-320i": []}
 
 
 def bump(argv, capsys, *, vehicle=None):
-    base = ["bump", "--no-recording"]
+    # 1 ms steps: what a python controller may do, not the bump's numbers, is under test
+    base = ["bump", "--no-recording", "--timestep-s", "0.001"]
     if vehicle is None:
         base += ["--mass", "256"]
     else:
@@ -220,7 +221,7 @@ def test_a_named_python_controller_runs_as_its_static_twin_on_both_models(code_d
 
 
 def test_two_classes_of_one_file_are_two_controllers(code_dir, capsys):
-    code, out, err = bump(["--controller", "passive", "--timestep-s", "0.001",
+    code, out, err = bump(["--controller", "passive",
                            "--python-controller", f"{code_dir}/ctrl.py:Skyhook",
                            "--python-controller", f"{code_dir}/ctrl.py:Late"], capsys)
     assert code == EXIT_OK, err
@@ -297,8 +298,9 @@ def test_a_step_that_hangs_is_stopped_and_the_process_ends_cleanly(code_dir, tmp
     exit 4, one line naming which budget ran out, no file written."""
     out_json = tmp_path / "out.json"
     done = subprocess.run([str(BIN / "validate"), "bump", "--mass", "256", "--controller",
-                           "passive", "--no-recording", "--json", str(out_json),
-                           "--python-controller", f"{code_dir}/ctrl.py:Late_{behaviour}"],
+                           "passive", "--timestep-s", "0.001", "--no-recording", "--json",
+                           str(out_json), "--python-controller",
+                           f"{code_dir}/ctrl.py:Late_{behaviour}"],
                           capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert done.returncode == EXIT_CONTROLLER_FAILED, done.stderr
     last = done.stderr.splitlines()[-1]
@@ -308,7 +310,8 @@ def test_a_step_that_hangs_is_stopped_and_the_process_ends_cleanly(code_dir, tmp
 
 def _bump_subprocess(code_dir, tmp_path, spec):
     return subprocess.run([str(BIN / "validate"), "bump", "--mass", "256", "--controller",
-                           "passive", "--no-recording", "--python-controller", spec],
+                           "passive", "--timestep-s", "0.001", "--no-recording",
+                           "--python-controller", spec],
                           capture_output=True, text=True, timeout=300, cwd=tmp_path)
 
 
@@ -334,10 +337,7 @@ def test_a_step_that_will_not_stop_ends_the_process_with_exit_4(code_dir, tmp_pa
 
 
 def test_sys_exit_in_step_does_not_end_the_process_with_exit_0(code_dir, tmp_path):
-    done = subprocess.run([str(BIN / "validate"), "bump", "--mass", "256", "--controller",
-                           "passive", "--no-recording",
-                           "--python-controller", f"{code_dir}/ctrl.py:Late_exit"],
-                          capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    done = _bump_subprocess(code_dir, tmp_path, f"{code_dir}/ctrl.py:Late_exit")
     assert done.returncode == EXIT_CONTROLLER_FAILED, done.stderr
     assert "sys.exit(0)" in done.stderr and done.stdout == ""
 
@@ -401,8 +401,7 @@ def test_terminal_controls_in_a_name_from_a_file_are_printed_escaped(tmp_path, c
             "vertex_sprung_mass_kg": [384, 256]}
     path = tmp_path / "esc.json"
     path.write_text(json.dumps(twin))
-    code, out, err = bump(["--controller", "passive", "--gains", str(path),
-                           "--timestep-s", "0.001"], capsys)
+    code, out, err = bump(["--controller", "passive", "--gains", str(path)], capsys)
     assert code == EXIT_OK, err
     for text in (out, err):
         assert not any(c in text for c in "\x1b\x07\r\u202e"), repr(text[:300])
