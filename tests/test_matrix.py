@@ -7,7 +7,8 @@ two a cell may end in is written in `outcome()`: a cell the issue says must run 
 refuse. Sizes are small (1 road, --reduced, a tiny design budget, --no-recording) so the matrix
 stays whole (report and envelope at --smoke, their size for "does it run"; jitter at --reduced,
 with `-m slow`); cells that fail today are xfail(strict) with what breaks, so a fix forces the
-mark off. The default set holds every cell but those `is_slow` names (each covered there).
+mark off. The default set holds every cell but those `is_slow` names (each car and each kind of
+controller still runs every command there).
 
 Vehicles: the paper's car, a preset that is not the paper's, a file written here with its own
 range (400-520 kg) and delay bound (35 ms: not a whole number of the 1 ms random-road step's
@@ -225,6 +226,15 @@ SWEEPS = ("report", "envelope", "jitter")
 # compare's cells in the default set: every car and every kind of controller file once.
 COMPARE_IN_DEFAULT_SET = {("paper", "static"), ("file", "pair"), ("preset", "python"),
                           ("preset", "lti")}
+# envelope's and report's (quarter cars; their whole-car refusals all run): every car and
+# every controller set once, the rest with `-m slow` (envelope --smoke is 5-30 s of CPU a
+# cell on the 2-core machine, report --smoke 1-15 s; 10 cells of each left the default set).
+ENVELOPE_IN_DEFAULT_SET = {("paper", "static"), ("file", "pair"), ("preset", "python"),
+                           ("file", "lti"), ("file", "passive")}
+REPORT_IN_DEFAULT_SET = {("paper", "pair"), ("file", "static"), ("preset", "python"),
+                         ("preset", "lti"), ("file", "passive")}
+SUBSET_IN_DEFAULT_SET = {"compare": COMPARE_IN_DEFAULT_SET, "envelope": ENVELOPE_IN_DEFAULT_SET,
+                         "report": REPORT_IN_DEFAULT_SET}
 
 
 def is_slow(command, key, cset):
@@ -232,16 +242,15 @@ def is_slow(command, key, cset):
     runs): its quarter-car cells run with `-m slow`, represented in the default run by
     tests/test_sweeps_off_paper.py (the user's controllers on a vehicle that is not the
     paper's) and tests/test_beyond_the_loop_cli.py (the paper's sweep and its numbers).
-    compare runs each car and each kind of controller once (COMPARE_IN_DEFAULT_SET), the rest
-    with `-m slow`.
-    report and envelope run every cell at --smoke. certify on a whole car solves one LMI per
+    compare, envelope and report (at --smoke) run each car and each kind of controller once
+    (SUBSET_IN_DEFAULT_SET), the rest with `-m slow`. certify on a whole car solves one LMI per
     load case (about 16 s of CPU a half-car cell, 100 s a full-car one): the half car's
     published gains run in the default set, the other whole-car cells that solve with `-m slow`
     (the refusals of the pair, the lti and the Python controller run in the default set)."""
     if command == "certify" and CARS[key].whole:
         return cset in ("passive", "static", "published") and (key, cset) != ("half", "published")
-    if command == "compare":  # 15-25 s of CPU a cell (certificates, exact grid, figure)
-        return (key, cset) not in COMPARE_IN_DEFAULT_SET
+    if command in SUBSET_IN_DEFAULT_SET and not CARS[key].whole:
+        return (key, cset) not in SUBSET_IN_DEFAULT_SET[command]
     return command == "jitter" and not CARS[key].whole
 
 
@@ -336,12 +345,16 @@ API_CELLS = [("bump", k, s) for k in ("paper", "file", "full") for s in ("pair",
     [("random", k, s) for k in ("preset", "half") for s in ("static", "lti")] + \
     [("compare", "file", "lti"), ("certify", "file", "static"), ("certify", "paper", "pair")]
 API_XFAIL = {}
+# With `-m slow` (~30 s of CPU): the half car's random roads run in the default set with the
+# lti file, static gains on the preset.
+API_SLOW = {("random", "half", "static")}
 
 
 def api_cells():
     for cell in API_CELLS:
         reason = API_XFAIL.get(cell)
         marks = [pytest.mark.xfail(strict=True, reason=f"issue 18: {reason}")] if reason else []
+        marks += [pytest.mark.slow] if cell in API_SLOW else []
         yield pytest.param(*cell, id="api-" + "-".join(cell), marks=marks)
 
 
@@ -361,7 +374,10 @@ def test_api_cell(files, entry, key, cset):
         result = validate.random_road(["passive", *ctrls], vehicle=f["vehicle"], delay_s=delay_s,
                                       n_roads=1, **where)
     elif entry == "compare":
-        result = validate.compare(ctrls, vehicle=f["vehicle"], n_roads=1)
+        # One mass, as the command line's compare cells (a second and third mass tripled the
+        # cell, 40 s, for nothing it checks: every controller with numbers).
+        masses = None if car.whole else (lo,)
+        result = validate.compare(ctrls, vehicle=f["vehicle"], masses_kg=masses, n_roads=1)
     else:
         for path in ctrls:
             cert = designer.certify(path, vehicle=f["vehicle"])
