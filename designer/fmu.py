@@ -881,7 +881,6 @@ class FmuProgram:
     model_identifier: str
     guid: str
     variables: tuple[Variable, ...]
-    default_step_s: float | None
 
     def variable(self, name: str, causality: tuple[str, ...], where: str) -> Variable:
         """The variable `name` of one of the `causality`s and type Real/Float64, or InputError
@@ -965,10 +964,8 @@ def read_fmu(path: str | os.PathLike, *, where: str) -> FmuProgram:
                              f"designer export-fmu: --binary)")
     variables = tuple(Variable(v.name, int(v.valueReference), v.causality, v.type)
                       for v in md.modelVariables)
-    step = md.defaultExperiment.stepSize if md.defaultExperiment else None
     return FmuProgram(str(resolved), hashlib.sha256(data).hexdigest(), md.fmiVersion,
-                      ident, md.guid, variables,
-                      float(step) if step not in (None, "") else None)
+                      ident, md.guid, variables)
 
 
 # The status codes of FMI 2.0 and 3.0 (same numbers), by name for the messages.
@@ -1064,7 +1061,6 @@ class FmuInstance:
 
         self._free()
         self._log.clear()
-        self._t = 0.0
         try:
             self._instantiate()
             fmu = self._fmu
