@@ -11,7 +11,6 @@ the presets in designer/data/vehicles/), loading (`load` and the one-kind loader
 """
 
 from designer.vehicles.checks import (
-    FREQUENCY_BOUNDS_RAD_PER_S,
     KEY_BOUNDS,
     MAX_DELAY_RADIANS,
     PRESET_PACKAGE,
@@ -49,6 +48,6 @@ __all__ = [
     "EMPTY_LOAD_CASE", "FULL_CAR_CORNERS", "HALF_CAR_CORNERS", "PRESET_PACKAGE",
     "preset_names", "whole_car_preset_names", "is_whole_car", "load_vehicle", "load_whole_car",
     "whole_car_of", "vehicle_help", "vehicle_from_toml", "whole_car_from_toml",
-    "corner_quarter_car", "KEY_BOUNDS", "FREQUENCY_BOUNDS_RAD_PER_S", "MAX_DELAY_RADIANS",
+    "corner_quarter_car", "KEY_BOUNDS", "MAX_DELAY_RADIANS",
     "check_bounds", "check_delay_bound", "check_dynamics", "max_delay_bound_s", "unit_of",
 ]
