@@ -521,7 +521,10 @@ def rollout_mujoco_batch(models: Sequence[QuarterCarModel], control: np.ndarray 
     eq_s, eq_u = eq[:, 0].copy(), eq[:, 1].copy()
     sensor_zero = eq_s - eq_u
 
-    fast = {id(qc.model): _without_idle_stages(qc.model) for qc in models}
+    fast: dict[int, mujoco.MjModel] = {}  # one copy per distinct model (one per mass)
+    for qc in models:
+        if id(qc.model) not in fast:
+            fast[id(qc.model)] = _without_idle_stages(qc.model)
     batch = (OneData(fast[id(qc0.model)]) if nsim == 1
              else Batch(fast[id(qc0.model)], nsim, nthread=nthread))
     own: list[mujoco.MjModel] = []
@@ -541,7 +544,9 @@ def rollout_mujoco_batch(models: Sequence[QuarterCarModel], control: np.ndarray 
     force_sensor = qc0.actuator_force_sensor
     x = np.zeros((nsim, n + 1, N_STATES))
     line = DelayLine(ext.index)
-    sensors = np.zeros((nsim, n + 1, sensordata.shape[1]))  # every sensor at every t_k
+    # Every sensor at every t_k, step-major: a step's row is one contiguous copy (a row of
+    # (nsim, n+1, nsensordata) strides across the whole record, ~0.07 us a sim-step).
+    sensors = np.zeros((n + 1, nsim, sensordata.shape[1]))
     sensor = np.zeros((nsim, n + 1)) if online is not None else None
     watch = Watch("mujoco", nsim, dt, batch=batch, stop=stop_on_divergence)
     for k in range(n + 1):
@@ -563,20 +568,21 @@ def rollout_mujoco_batch(models: Sequence[QuarterCarModel], control: np.ndarray 
             if k > 0:
                 xp = x[:, k - 1]
                 online.step(k, sensor[:, k - 1], xp[:, SPRUNG_VELOCITY] - xp[:, UNSPRUNG_VELOCITY],
-                            qc0.sprung_accel_from_sensor(sensors[:, k - 1]),
-                            sensors[:, k - 1, force_sensor])
+                            qc0.sprung_accel_from_sensor(sensors[k - 1]),
+                            sensors[k - 1, :, force_sensor])
         line.commanded[k] = law.command(k, k * dt, xk)
         ctrl[:, 0] = line.applied(k)
         # One step (a forward pass at the last sample) and the sensors at t_k.
         watch.call(batch.forward if k == n else batch.step, k)
-        sensors[:, k] = sensordata
+        sensors[k] = sensordata
         if k == n:
             break
         if k % DIVERGENCE_CHECK_EVERY_STEPS == 0 and watch.check(x[:, k], k):
             break
     watch.check(x, n, final=True)
     return BatchTrajectories("mujoco", np.arange(n + 1) * dt, x,
-                             qc0.sprung_accel_from_sensor(sensors), sensors[..., force_sensor].copy(),
+                             np.ascontiguousarray(qc0.sprung_accel_from_sensor(sensors).T),
+                             np.ascontiguousarray(sensors[..., force_sensor].T),
                              line.commanded.T, z, tuple(watch.found), ext.record(dt))
 
 
