@@ -41,6 +41,14 @@ def _worst(values: Iterable[float]) -> float:
     return max(values) if values else math.nan
 
 
+def _limits(metrics: Iterable) -> dict[str, float]:
+    """The worst ratio to each hard limit over `metrics` (a model's bump metrics or a
+    LoopReport: each has a suspension_limit_ratio and a tyre_load_ratio)."""
+    metrics = list(metrics)
+    return {SUSPENSION: _worst(m.suspension_limit_ratio for m in metrics),
+            TYRE: _worst(m.tyre_load_ratio for m in metrics)}
+
+
 def _relative(a: float, b: float) -> float:
     """|a / b - 1|, 0 when both are 0."""
     if b == 0:
@@ -89,9 +97,7 @@ def bump_verdicts(result) -> list[Verdict]:
             continue
         c = o.comparison
         reports = [r for r in (o.loop_linear, o.loop_mujoco) if r is not None]
-        measured = reports or [c.linear, c.mujoco]
-        limits = {SUSPENSION: _worst(m.suspension_limit_ratio for m in measured),
-                  TYRE: _worst(m.tyre_load_ratio for m in measured)}
+        limits = _limits(reports or [c.linear, c.mujoco])
         if reports:
             stable, why = _frozen(o.frozen_time) if not o.controller.is_passive else (None, "")
         else:
@@ -120,8 +126,7 @@ def random_verdicts(result) -> list[Verdict]:
             continue
         loops = [r for c in cases for r in c.loop if r is not None]
         if loops:
-            limits = {SUSPENSION: _worst(r.suspension_limit_ratio for r in loops),
-                      TYRE: _worst(r.tyre_load_ratio for r in loops)}
+            limits = _limits(loops)
         else:
             limits = {SUSPENSION: _worst(v for c in cases for v in c.peak_suspension_limit_ratio),
                       TYRE: _worst(v for c in cases for v in c.peak_tyre_load_ratio)}
@@ -156,9 +161,7 @@ def whole_car_bump_verdicts(result) -> list[Verdict]:
         if o.diverged:
             out.append(Verdict(name, diverged=o.diverged, gated=name in gated))
             continue
-        metrics = [m for c in o.corners for m in (c.linear, c.mujoco)]
-        limits = {SUSPENSION: _worst(m.suspension_limit_ratio for m in metrics),
-                  TYRE: _worst(m.tyre_load_ratio for m in metrics)}
+        limits = _limits(m for c in o.corners for m in (c.linear, c.mujoco))
         agreement = None if s.effects.any else _worst(
             abs(c.peak_relative_difference[q]) for c in o.corners for q in QUANTITIES)
         out.append(Verdict(name, limits, None, agreement=agreement, gated=name in gated,
@@ -211,9 +214,7 @@ def compare_verdicts(result) -> list[Verdict]:
         if diverged:
             out.append(Verdict(s.name, diverged=diverged))
             continue
-        metrics = [c.bump[m] for c in cells for m in ("linear", "mujoco")]
-        limits = {SUSPENSION: _worst(m.suspension_limit_ratio for m in metrics),
-                  TYRE: _worst(m.tyre_load_ratio for m in metrics)}
+        limits = _limits(c.bump[m] for c in cells for m in ("linear", "mujoco"))
         margin = s.delay_margin_s
         why = ("unstable without delay" if margin == 0.0 else
                f"unstable from {margin * 1e3:.1f} ms" if margin is not None else "unstable")
