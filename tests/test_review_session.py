@@ -96,3 +96,28 @@ def test_a_users_file_where_a_lock_would_go_is_neither_truncated_nor_deleted(tmp
         assert code == 2 and len(err.strip().splitlines()) == 1, err
     assert thesis.read_text() == "my thesis\n"
     assert (tmp_path / ".b.lock").read_text() == "notes of mine\n"
+
+
+@pytest.mark.xfail(strict=True, reason="owner IRI: validate/analysis/iri.py _accumulate")
+def test_an_iri_segment_longer_than_any_array_is_no_whole_segment(tmp_path, capsys):
+    """--segment-m 1e20 (more samples than numpy can shape) raised ValueError 'Maximum allowed
+    dimension exceeded' from reshape(0, m), where 4000 m on a 400 m profile says 'no whole
+    segment'. Owner IRI: validate/analysis/iri.py:201 (no reshape when n_seg == 0)."""
+    profile = tmp_path / "p.csv"
+    profile.write_text("distance [m],z [mm]\n" + "".join(f"{0.25 * k:g},{k % 7 - 3}\n"
+                                                         for k in range(400)))
+    code, out, err = run("validate", ["iri", str(profile), "--segment-m", "1e20"], capsys)
+    assert "Traceback" not in err, err[-1500:]
+    assert (code == EXIT_OK and "no whole segment" in out) or code == 2, (code, err)
+
+
+@pytest.mark.xfail(strict=True, reason="owner FRF-WHOLE: validate/cli/frf.py --mass")
+def test_frf_checks_its_mass_as_every_command_does(tmp_path, capsys):
+    """validate frf --mass is a bare float: 1e-300 kg printed numpy's RuntimeWarning and then
+    'A and A_d must be finite' (two lines, not naming --mass); 1e300 kg ran MuJoCo until it
+    diverged; a mass outside the vehicle's design range ran without
+    --allow-mass-outside-range. Owner FRF-WHOLE: validate/cli/frf.py:41,117 (cli.number and
+    the quarter car's mass check)."""
+    code, _, err = run("validate", ["frf", "--mass", "1e-300", "--frequencies", "1",
+                                    "--out", str(tmp_path / "f")], capsys)
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "--mass" in err, err
