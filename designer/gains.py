@@ -73,17 +73,6 @@ class Gains:
     def vertex_range(self) -> MassRange:
         return MassRange(min(self.vertex_sprung_mass_kg), max(self.vertex_sprung_mass_kg))
 
-    def check_spans(self, mass_range: MassRange, *, source: str | None = None) -> None:
-        """Refuse gains whose vertices do not span `mass_range`: K(alpha) would be
-        extrapolated inside the range, and a certificate over the vertices would not cover it
-        (gains certified at 300 and 301 kg are not certified for 256-384 kg)."""
-        v = self.vertex_range
-        if v.min_kg > mass_range.min_kg or v.max_kg < mass_range.max_kg:
-            raise GainsFileError(
-                f"{source or repr(self.name)}: vertex_sprung_mass_kg "
-                f"[{', '.join(f'{m:g}' for m in self.vertex_sprung_mass_kg)}] does not span the design "
-                f"range {mass_range.min_kg:g}-{mass_range.max_kg:g} kg")
-
     def gain_at(self, sprung_mass_kg: float) -> np.ndarray:
         """K(alpha(m_s)) of eq. (13), shape (n,)."""
         return vertex_weights(self.vertex_sprung_mass_kg, sprung_mass_kg) @ self.K

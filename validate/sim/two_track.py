@@ -369,12 +369,6 @@ class TwoTrackRandomRoad:
             return self.left_m(distance_m)
         return self.ramp(distance_m) * self._right_unramped(distance_m)
 
-    def unramped(self, distance_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(z_L, z_R) [m] at distances x [m] without the fade-in: the stationary profiles."""
-        right = (self.left.elevation_m(distance_m) if self.coherence == "in_phase"
-                 else self._right_unramped(distance_m))
-        return self.left.elevation_m(distance_m), right
-
 
 # -- sampling for a car ----------------------------------------------------------------------
 
