@@ -2,6 +2,8 @@
 plain the controller that loses stability inside the delay bound that the paper's design
 keeps; its checks; its Python API; and the example a vehicle engineer starts from."""
 
+import contextlib
+import io
 import json
 import math
 import subprocess
@@ -36,7 +38,13 @@ def compared(tmp_path_factory):
     out = tmp / "out"
     argv = ["compare", "--controllers", f"paper-state,lqr,{stiff}", "--masses", "256,384",
             "--delays-ms", "0,50", "--tests", "1", "--out", str(out)]
-    return validate_main(argv), out
+    with contextlib.redirect_stdout(io.StringIO()) as printed:
+        code = validate_main(argv)
+    PRINTED["compare"] = printed.getvalue()
+    return code, out
+
+
+PRINTED = {}
 
 
 def test_compare_writes_the_leaderboard_as_markdown_json_and_a_figure(compared):
@@ -78,12 +86,14 @@ def test_compare_makes_plain_who_loses_stability_inside_the_bound(compared):
     check_markdown(md)
 
 
-def test_compare_prints_a_leaderboard_that_fits_a_terminal(tmp_path, capsys):
-    assert validate_main(["compare", "--controllers", "skyhook", "--masses", "320",
-                          "--delays-ms", "0", "--tests", "1", "--out", str(tmp_path / "o")]) == 0
-    lines = capsys.readouterr().out.splitlines()
+def test_compare_prints_a_leaderboard_that_fits_a_terminal(compared):
+    _, out = compared
+    lines = PRINTED["compare"].splitlines()
     assert max(len(line) for line in lines) <= 100
-    assert any(line.startswith(" 1  skyhook") for line in lines)
+    ranked = [row["controller"] for row in json.loads((out / "compare.json").read_text())[
+        "leaderboard"]]
+    for rank, name in enumerate(ranked, 1):
+        assert any(line.startswith(f" {rank}  {name}") for line in lines), (rank, name, lines)
 
 
 @pytest.mark.parametrize("argv, message", [
