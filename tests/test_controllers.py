@@ -33,7 +33,9 @@ def _as_lti(gains) -> LTIController:
                                                         ("output", 340.0, 0.02)])
 def test_static_gains_as_an_lti_controller_give_the_static_results(feedback, mass_kg, delay_s):
     gains = designer.paper_gains(feedback)
-    result = validate.bump([gains, _as_lti(gains)], mass_kg=mass_kg, delay_s=delay_s)
+    # 1 ms steps: the two paths agree to 1e-9 at any step (the delays are whole steps)
+    result = validate.bump([gains, _as_lti(gains)], mass_kg=mass_kg, delay_s=delay_s,
+                           timestep_s=1e-3)
     static, lti = result.outcomes
     assert lti.controller.kind == "lti"
     for model in ("linear", "mujoco"):
@@ -60,7 +62,9 @@ def test_the_exact_hinf_of_an_lti_controller_at_zero_delay_is_python_controls_no
     exact grid's tau = 0 column against python-control's norm of the same loop built by its
     own interconnection (lower LFT, u = K y)."""
     spec = hinf(PAPER_VEHICLE)
-    grid = exact_grid_of(spec, PAPER_VEHICLE.car, PAPER_VEHICLE.mass_range, 0.05)
+    # A delay bound of 0: every cell is computed on its own (designer.exact.loop_grid), so the
+    # tau = 0 column is the one of the 50 ms grid, at a fifth of its cost.
+    grid = exact_grid_of(spec, PAPER_VEHICLE.car, PAPER_VEHICLE.mass_range, 0.0)
     assert grid.delay_s[0] == 0.0
     for i, m in enumerate(grid.sprung_mass_kg):
         p = plant(PAPER_VEHICLE.at_mass(m))
@@ -127,16 +131,17 @@ def test_gains_for_another_vehicle_are_refused_by_the_api(bus_gains):
 
 
 def test_the_flag_runs_foreign_gains_with_a_note_on_every_output(bus_gains, tmp_path, capsys):
-    for command in ("bump", "random"):
+    for command in ("bump", "random"):  # (the note, not the numbers: the bump on 1 ms steps)
         out = tmp_path / f"{command}.json"
-        extra = ["--tests", "1"] if command == "random" else []
+        extra = ["--tests", "1"] if command == "random" else ["--timestep-s", "0.001"]
         assert validate_main([command, "--mass", "320", "--gains", str(bus_gains),
                               "--allow-foreign-gains", "--controller", "passive",
                               "--json", str(out), "--no-recording", *extra]) == 0
         table = capsys.readouterr().out
         assert "FOREIGN GAINS" in table, command
         assert "FOREIGN GAINS" in out.read_text(), command
-    result = validate.bump([bus_gains], mass_kg=320.0, allow_foreign_gains=True)
+    result = validate.bump([bus_gains], mass_kg=320.0, allow_foreign_gains=True,
+                           timestep_s=1e-3)
     assert result.outcomes[0].controller.note.startswith("FOREIGN GAINS")
 
 
@@ -146,4 +151,5 @@ def test_a_mass_outside_the_range_is_refused_by_the_api_unless_allowed():
     with pytest.raises(InputError, match="mass_kg 500 kg is outside the design range"):
         validate.bump(["passive"], mass_kg=500.0)
     with pytest.warns(UserWarning, match="outside the design range"):
-        validate.bump(["passive"], mass_kg=500.0, allow_mass_outside_range=True)
+        validate.bump(["passive"], mass_kg=500.0, allow_mass_outside_range=True,
+                      timestep_s=1e-3)
