@@ -61,70 +61,24 @@ def test_the_task_runner_keeps_order_and_raises_a_tasks_error():
     assert run_tasks(None, math.isclose, [{"a": 1.0, "b": 1.0}]) == [True]
 
 
+# One mass: every kind of compare task (bumps, road slices, certificate, exact grid; static
+# gains and an lti controller) with half the bumps; the split and its merge are what is checked.
+COMPARE_ARGV = ["compare", "--controllers", "paper-state,hinf", "--masses", "256", "--delays-ms",
+                "0,50", "--tests", "1"]
+
+
 @pytest.fixture(scope="module")
-def dask_scheduler():
-    distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None) as cluster:
-        yield cluster.scheduler_address
+def compared_here(tmp_path_factory):
+    """compare.json of COMPARE_ARGV run in this process: the reference of the Dask run and
+    of the local pool's (one run for both)."""
+    out = tmp_path_factory.mktemp("compare") / "here"
+    assert validate_main([*COMPARE_ARGV, "--out", str(out)]) == 0
+    return _numbers(out / "compare.json")
 
 
-# Every sweep splits into tasks of its own; each must give the local run's numbers on Dask.
-# The envelope (43 s on the 2-core machine) and the whole report command with the slow tests;
-# the report's tasks are checked without its figures below.
-@pytest.mark.parametrize("command, argv, document", [
-    # One mass: every kind of compare task (bumps, road slices, certificate, exact grid) with
-    # half the bumps; the split and its merge are what is checked.
-    ("compare", ["--controllers", "paper-state,hinf", "--masses", "256", "--delays-ms",
-                 "0,50", "--tests", "1"], "compare.json"),
-    pytest.param("envelope", ["--reduced"], "envelope.json", marks=pytest.mark.slow),
-    pytest.param("report", ["--reduced"], "report.json", marks=pytest.mark.slow),
-])
-def test_a_sweep_on_dask_gives_the_numbers_of_the_local_run(tmp_path, dask_scheduler, command,
-                                                          argv, document):
-    local, on_dask = tmp_path / "local", tmp_path / "dask"
-    assert validate_main([command, *argv, "--out", str(local)]) in (0, 1)
-    assert validate_main([command, *argv, "--out", str(on_dask),
-                          "--scheduler", dask_scheduler]) in (0, 1)
-    _assert_same(_numbers(local / document), _numbers(on_dask / document))
-
-
-def test_the_reports_tasks_on_dask_give_the_numbers_of_the_local_run(dask_scheduler):
-    """Every task of `validate report` (bumps, random-road slices, certificates, robustness
-    maps) on the Dask cluster, against this process: its report.json document, without the
-    figures the command draws from it (passive and state feedback at the smoke size: the
-    same kinds of task, less work in each; the smoke size solves no LMI, so the certificate
-    task is run on its own)."""
-    from validate.present.json_doc import report_json
-    from validate.scenarios.report import ReportConfig, build_report, certificate_summary
-    from validate.sim.controllers import select_controllers
-
-    def document(result):  # as report.json holds it
-        return _without_times(json.loads(files.json_text(report_json(result))))
-
-    passive_and_state = select_controllers("all")[:2]  # each kind of task, a third less work
-    config = ReportConfig(chosen=passive_and_state, smoke=True, random_timestep_s=5e-3)
-    local = document(build_report(config))
-    vehicle = config.vehicle
-    task = [dict(gains=passive_and_state[1].gains, car=vehicle.car,
-                 delay_bound_s=vehicle.delay_bound_s)]
-    local_certificate = run_tasks(None, certificate_summary, task)
-    with TaskRunner(scheduler=dask_scheduler) as runner:
-        on_dask = document(build_report(config, runner=runner))
-        certificate_on_dask = run_tasks(runner, certificate_summary, task)
-    _assert_same(local, on_dask)
-    _assert_same(_without_times(json.loads(files.json_text(local_certificate))),
-                 _without_times(json.loads(files.json_text(certificate_on_dask))))
-    assert local_certificate[0]["available"]
-
-
-def test_a_sweep_on_a_local_pool_gives_the_numbers_of_the_local_run(tmp_path):
-    argv = ["compare", "--controllers", "skyhook,lqr", "--masses", "320", "--delays-ms", "0,50",
-            "--tests", "1"]
-    assert validate_main([*argv, "--out", str(tmp_path / "a")]) == 0
-    assert validate_main([*argv, "--out", str(tmp_path / "b"), "--workers", "2"]) == 0
-    _assert_same(_numbers(tmp_path / "a" / "compare.json"),
-                 _numbers(tmp_path / "b" / "compare.json"))
+def test_a_sweep_on_a_local_pool_gives_the_numbers_of_the_local_run(tmp_path, compared_here):
+    assert validate_main([*COMPARE_ARGV, "--out", str(tmp_path / "pool"), "--workers", "2"]) == 0
+    _assert_same(compared_here, _numbers(tmp_path / "pool" / "compare.json"))
 
 
 @pytest.mark.parametrize("command", ["report", "envelope", "compare"])
@@ -175,3 +129,67 @@ def test_random_roads_split_into_tasks_merge_to_the_whole_run_exactly():
             np.testing.assert_array_equal(a.psd_accel_m2_per_s4_per_hz,
                                           b.psd_accel_m2_per_s4_per_hz)
     assert whole.trajectories.keys() == merged.trajectories.keys()
+
+
+# -- on a real local Dask cluster: these tests come last, so the cluster (module-scoped) runs
+# only while they do (an idle scheduler and its workers cost CPU for as long as they live).
+
+@pytest.fixture(scope="module")
+def dask_scheduler():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        yield cluster.scheduler_address
+
+
+def test_compare_on_dask_gives_the_numbers_of_the_local_run(tmp_path, dask_scheduler,
+                                                            compared_here):
+    assert validate_main([*COMPARE_ARGV, "--out", str(tmp_path / "dask"),
+                          "--scheduler", dask_scheduler]) == 0
+    _assert_same(compared_here, _numbers(tmp_path / "dask" / "compare.json"))
+
+
+# Every sweep splits into tasks of its own; each must give the local run's numbers on Dask.
+# The envelope (43 s on the 2-core machine) and the whole report command with the slow tests;
+# compare above, the report's tasks without its figures below.
+@pytest.mark.slow
+@pytest.mark.parametrize("command, argv, document", [
+    ("envelope", ["--reduced"], "envelope.json"),
+    ("report", ["--reduced"], "report.json"),
+])
+def test_a_sweep_on_dask_gives_the_numbers_of_the_local_run(tmp_path, dask_scheduler, command,
+                                                          argv, document):
+    local, on_dask = tmp_path / "local", tmp_path / "dask"
+    assert validate_main([command, *argv, "--out", str(local)]) in (0, 1)
+    assert validate_main([command, *argv, "--out", str(on_dask),
+                          "--scheduler", dask_scheduler]) in (0, 1)
+    _assert_same(_numbers(local / document), _numbers(on_dask / document))
+
+
+def test_the_reports_tasks_on_dask_give_the_numbers_of_the_local_run(dask_scheduler):
+    """Every task of `validate report` (bumps, random-road slices, certificates, robustness
+    maps) on the Dask cluster, against this process: its report.json document, without the
+    figures the command draws from it (passive and state feedback at the smoke size: the
+    same kinds of task, less work in each; the smoke size solves no LMI, so the certificate
+    task is run on its own)."""
+    from validate.present.json_doc import report_json
+    from validate.scenarios.report import ReportConfig, build_report, certificate_summary
+    from validate.sim.controllers import select_controllers
+
+    def document(result):  # as report.json holds it
+        return _without_times(json.loads(files.json_text(report_json(result))))
+
+    passive_and_state = select_controllers("all")[:2]  # each kind of task, a third less work
+    config = ReportConfig(chosen=passive_and_state, smoke=True, random_timestep_s=5e-3)
+    local = document(build_report(config))
+    vehicle = config.vehicle
+    task = [dict(gains=passive_and_state[1].gains, car=vehicle.car,
+                 delay_bound_s=vehicle.delay_bound_s)]
+    local_certificate = run_tasks(None, certificate_summary, task)
+    with TaskRunner(scheduler=dask_scheduler) as runner:
+        on_dask = document(build_report(config, runner=runner))
+        certificate_on_dask = run_tasks(runner, certificate_summary, task)
+    _assert_same(local, on_dask)
+    _assert_same(_without_times(json.loads(files.json_text(local_certificate))),
+                 _without_times(json.loads(files.json_text(certificate_on_dask))))
+    assert local_certificate[0]["available"]
