@@ -108,3 +108,19 @@ def test_a_delay_profile_run_carries_the_certificate():
     (check,) = lr.frozen_time_checks_at(state, PAPER_CAR, scheduling_mass_kg=300.0,
                                         records=[saw])
     assert check.certificate is None
+
+
+def test_the_figure_marks_the_points_inside_the_certificate(result):
+    """issue 21: the jitter figure draws a dot at every point inside the time-varying
+    certificate, on each panel, and at no point outside it."""
+    from validate.present import figures as F
+
+    fig = F.jitter_figure(result)
+    inside = sorted(1e3 * p.amplitude_s for p in result.inside_points)
+    assert 0 < len(inside) < len(result.points)
+    for ax in fig.axes:  # the RMS ratio and the bump peak, each on the one mass
+        dots = [line for line in ax.get_lines() if line.get_marker() == "o"]
+        assert sorted(x for line in dots for x in line.get_xdata()) == pytest.approx(inside)
+    assert "a dot: inside the time-varying certificate" in fig._suptitle.get_text()
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "inside the time-varying certificate" in labels

@@ -458,6 +458,9 @@ JITTER_COLORS = {"sinusoidal": ("#9ecae1", "#4292c6", "#08519c", "#08306b"),
 
 # Room above the largest value a jitter series held, where the first failures are drawn.
 JITTER_HEADROOM = 1.15
+# A jitter point inside the time-varying certificate: a dot on its series' MuJoCo line.
+INSIDE_STYLE = dict(marker="o", markersize=5, markeredgecolor="black", markeredgewidth=0.6,
+                    linestyle="none", zorder=4)
 
 
 def _jitter_color(kind: str, rate_hz: float | None, rates: Sequence[float]) -> str:
@@ -471,10 +474,12 @@ def _jitter_color(kind: str, rate_hz: float | None, rates: Sequence[float]) -> s
 def jitter_figure(result) -> Figure:
     """`validate jitter`: per design (rows, two each) and mass (columns), the RMS ratio to
     passive on the random road and the bump's peak sprung acceleration against the jitter
-    amplitude A, one line per (kind, rate); MuJoCo wide, linear thin dashed on top; each
-    series' first failure as a red cross (the point that failed; at the top edge when its
-    value is beyond what the series held, or none: diverged), the exact constant-delay margin
-    as a dotted vertical line."""
+    amplitude A, one line per (kind, rate); MuJoCo wide, linear thin dashed on top; a dot on
+    the MuJoCo line at each point inside the time-varying certificate (its largest age of an
+    applied command within the design's certified fast-varying bound at that mass; the
+    points' `certificate`); each series' first failure as a red cross (the point that failed;
+    at the top edge when its value is beyond what the series held, or none: diverged), the
+    exact constant-delay margin as a dotted vertical line."""
     from matplotlib.lines import Line2D
 
     from validate.present.markdown import jitter_series_label
@@ -505,8 +510,12 @@ def jitter_figure(result) -> Figure:
                 color = _jitter_color(kind, rate, s.rates_hz)
                 for model in ("mujoco", "linear"):
                     y = np.array([getattr(p.models[model], quantity) for p in points])
-                    ax.plot(a_ms, np.where(np.isfinite(y), np.minimum(y, top), top),
-                            color=color, **MODEL_STYLE[model])
+                    shown = np.where(np.isfinite(y), np.minimum(y, top), top)
+                    ax.plot(a_ms, shown, color=color, **MODEL_STYLE[model])
+                    inside = np.array([p.certificate is not None and p.certificate.inside
+                                       for p in points])
+                    if model == "mujoco" and inside.any():
+                        ax.plot(a_ms[inside], shown[inside], color=color, **INSIDE_STYLE)
                 if points[-1].failure:
                     y = getattr(points[-1].models["mujoco"], quantity)
                     crosses.append((1e3 * points[-1].amplitude_s,
@@ -538,10 +547,16 @@ def jitter_figure(result) -> Figure:
                 Line2D([], [], color="tab:red", marker="X", markeredgecolor="black",
                        linestyle="none", markersize=9, label="first failure"),
                 Line2D([], [], color="gray", linestyle=":", label="constant-delay margin")]
-    fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 6),
-               fontsize=9)
-    fig.suptitle(f"Delay jitter over [{1e3 * s.base_delay_s:g}, {1e3 * s.base_delay_s:g} + A] ms: "
+    certified = bool(result.inside_points)
+    if certified:
+        handles.append(Line2D([], [], color="gray", **INSIDE_STYLE,
+                              label="inside the time-varying certificate"))
+    # Two legend entries per mass column fit the figure's width (a wider row was cut).
+    fig.legend(handles=handles, loc="outside lower center",
+               ncol=min(len(handles), 2 * len(masses) + 1), fontsize=9)
+    _suptitle(fig, f"Delay jitter over [{1e3 * s.base_delay_s:g}, {1e3 * s.base_delay_s:g} + A] ms: "
                  f"random road (class {s.road_class}, {3.6 * s.speed_m_per_s:g} km/h) and bump; "
-                 f"outside the paper's certificate\n(a red cross at the top edge: the failed "
-                 f"point's value is beyond the axis)")
+                 + ("a dot: inside the time-varying certificate (fast-varying delay, frozen "
+                    "mass)" if certified else "no point inside a time-varying certificate")
+                 + "\n(a red cross at the top edge: the failed point's value is beyond the axis)")
     return fig
