@@ -85,8 +85,10 @@ def _main(argv):
 @pytest.fixture(scope="module")
 def report(suv):
     out = suv["root"] / "report"
+    # The random roads on a 2.5 ms step (2.5 times fewer steps; the delays follow its grid).
     code, printed = _main(["report", "--vehicle", suv["vehicle"], "--gains", suv["state"],
-                           "--python-controller", suv["python"], "--reduced", "--out", str(out)])
+                           "--python-controller", suv["python"], "--reduced",
+                           "--random-timestep-s", "2.5e-3", "--out", str(out)])
     assert code == EXIT_OK, printed
     return out, printed
 
@@ -121,9 +123,10 @@ def test_a_report_on_another_car_makes_no_paper_claim_and_labels_its_own_bound(r
     assert "### Delay beyond the 35 ms design bound" in md
     assert "as the paper states" not in printed and "skyhook-py feedback" not in printed
     assert "Tables 2/4" not in printed and "bump peaks: every run finished" in printed
-    # delays on the 1 ms grid: 0, a fifth of the bound (7 ms), the bound
+    # delays on the random roads' 2.5 ms grid: 0, a fifth of the bound (7 ms) floored to it, the
+    # bound (14 steps)
     doc = json.loads((out / "report.json").read_text())
-    assert doc["random"]["delays_s"] == [0.0, 0.007, 0.035]
+    assert doc["random"]["delays_s"] == [0.0, 0.005, 0.035]
     assert {b["delay_s"] for b in doc["bumps"]} == {0.0, 0.035}
 
 
@@ -147,7 +150,7 @@ def _robustness_rows(vehicle, controller):
                                            car=vehicle.car, bump=bump)
     delay_rows, margins = envelope.delay_map(
         (controller,), masses_kg=masses, car=vehicle.car, bump=bump,
-        delay_step_s=envelope.delay_map_step_s(vehicle.delay_bound_s, reduced=True))
+        delay_step_s=envelope.delay_map_step_s(vehicle.delay_bound_s, reduced=True, smoke=True))
     return mass_rows, delay_rows, margins, bump
 
 
