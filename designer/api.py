@@ -28,7 +28,13 @@ import designer.controllers as _controllers
 import designer.gains as _gains
 import designer.model as _model
 import designer.vehicles as _vehicles
-from designer.controllers import LTIController, PythonController, controller_note, exact_grid_of
+from designer.controllers import (
+    LTIController,
+    PythonController,
+    as_run_on,
+    controller_note,
+    exact_grid_of,
+)
 from designer.errors import GainsFileError, ParameterError
 from designer.gains import Gains
 from designer.parameters import DEFAULT_GAMMA2, N_STATES, QuarterCar
@@ -210,6 +216,7 @@ def certify(gains: Gains | str | os.PathLike, *, vehicle: str | os.PathLike | Ve
                              f"(exact_analysis applies to continuous linear controllers)")
     controller_note(spec, v, allow_foreign=allow, source=f"gains {spec.name!r}",
                     allow_flag="allow_foreign_gains=True")
+    spec = as_run_on(spec, v)  # foreign gains: certified as run on v, over its range
     if variation.kind != CONSTANT:
         from designer.varying_delay import certify as varying_certify
 

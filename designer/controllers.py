@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import dataclasses
 import hashlib
 import importlib.util
 import math
@@ -876,6 +877,21 @@ def controller_note(spec: Controller, vehicle: Any, *, allow_foreign: bool,
                 raise GainsFileError(f"{source}: {where}")
             note += f"; its {where} (K(alpha) is extrapolated there)"
     return note
+
+
+def as_run_on(gains: Gains, vehicle: Any) -> Gains:
+    """`gains` as the suite runs them on `vehicle`: when their vertices do not span its design
+    range (foreign gains, allowed: controller_note), K(alpha) re-expressed at the range's ends.
+    K(alpha) is affine in 1/m_s (eq. (42)), so it is the same law, extrapolated as the
+    simulations extrapolate it; a certificate and an exact grid of it then cover the
+    vehicle's masses, not the masses of the car the gains were designed for."""
+    r = vehicle.mass_range
+    v = gains.vertex_sprung_mass_kg
+    if min(v) <= r.min_kg and max(v) >= r.max_kg:
+        return gains
+    ends = (r.max_kg, r.min_kg) if v[0] > v[1] else (r.min_kg, r.max_kg)
+    return dataclasses.replace(gains, K=np.stack([gains.gain_at(m) for m in ends]),
+                               vertex_sprung_mass_kg=ends)
 
 
 def load_controller(path: str | os.PathLike, *, fmus: Sequence[str | os.PathLike] = ()

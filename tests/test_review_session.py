@@ -8,6 +8,7 @@ import os
 import textwrap
 from pathlib import Path
 
+import numpy as np
 import pytest
 from cli_run import run
 
@@ -16,6 +17,24 @@ from suite.errors import EXIT_OK, InputError
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER_STATE = json.loads((ROOT / "designer" / "data" / "paper_state_feedback.json").read_text())
+# A light-SUV corner: its own range (400-520 kg, which excludes the paper's) and a 40 ms bound.
+SUV_TOML = textwrap.dedent("""\
+    name = "review-suv"
+    source = "written by tests/test_review_session.py"
+    [quarter_car]
+    sprung_mass_kg = 460.0
+    unsprung_mass_kg = 50.0
+    suspension_stiffness_n_per_m = 25000.0
+    suspension_damping_n_s_per_m = 1500.0
+    tyre_stiffness_n_per_m = 220000.0
+    tyre_damping_n_s_per_m = 0.0
+    max_suspension_deflection_m = 0.09
+    [design]
+    sprung_mass_range_kg = [400.0, 520.0]
+    delay_bound_s = 0.04
+    [actuator]
+    force_limit_n = 1500.0
+    """)
 # A bump on a coarse step: the same paths, a fraction of the work.
 FAST_BUMP = ["bump", "--mass", "320", "--timestep-s", "0.005", "--controller", "passive"]
 SKYHOOK_PY = textwrap.dedent("""\
@@ -27,6 +46,13 @@ SKYHOOK_PY = textwrap.dedent("""\
         def step(self, t_s, y):
             return -1500.0 * float(y[0])
     """)
+
+
+@pytest.fixture
+def suv(tmp_path):
+    path = tmp_path / "suv.toml"
+    path.write_text(SUV_TOML)
+    return path
 
 
 @pytest.fixture
@@ -54,6 +80,41 @@ def test_an_integer_beyond_a_float_in_the_api_is_named_not_shown_as_nan():
     with pytest.raises(InputError, match=r"mass_kg must be finite and > 0, got 1000000") as e:
         validate.bump(["passive"], mass_kg=10**400)
     assert "nan" not in str(e.value)
+
+
+# -- Off the paper's path -------------------------------------------------------------------
+
+def test_the_papers_gains_certify_on_another_car_as_they_run_on_it(suv, capsys):
+    """designer certify --vehicle SUV --paper state --allow-foreign-gains was refused ('no
+    published gains', the flag ignored and not named); with the paper's gains file it
+    certified the SUV's car over the paper's 256-384 kg (every exact-grid row a paper mass),
+    none of the SUV's 400-520 kg. Now: K(alpha) as run on the SUV (extrapolated to its range's
+    ends), certified over the SUV's range."""
+    code, _, err = run("designer", ["certify", "--vehicle", str(suv)], capsys)
+    assert code == 2 and "--allow-foreign-gains" in err, err
+    code, out, err = run("designer", ["certify", "--vehicle", str(suv), "--paper", "state",
+                                      "--allow-foreign-gains"], capsys)
+    assert code == EXIT_OK, err
+    assert "vertices 520/400 kg; tau_bar = 40 ms" in out
+    rows = [float(line.split()[0]) for line in out.splitlines()
+            if line.strip() and line.split()[0].replace(".", "").isdigit()
+            and line.startswith("   ")]
+    assert rows and min(rows) == 400.0 and max(rows) == 520.0, out
+    assert not {256.0, 320.0, 384.0} & set(rows)
+
+
+def test_gains_as_run_on_another_range_are_the_same_law():
+    from designer.controllers import as_run_on
+    from designer.gains import paper_gains
+    from designer.vehicles import vehicle_from_toml
+
+    gains = paper_gains("output")
+    moved = as_run_on(gains, vehicle_from_toml(SUV_TOML, source="suv"))
+    assert moved.vertex_sprung_mass_kg == (520.0, 400.0)
+    for m in (256.0, 400.0, 437.5, 520.0):
+        np.testing.assert_allclose(moved.gain_at(m), gains.gain_at(m), rtol=1e-12)
+    inside = SUV_TOML.replace("[400.0, 520.0]", "[300.0, 350.0]").replace("= 460.0", "= 320.0")
+    assert as_run_on(gains, vehicle_from_toml(inside, source="inside")) is gains
 
 
 # Failures in files this session does not own: strict xfail until their owner fixes them (an

@@ -106,18 +106,23 @@ def run(args: argparse.Namespace) -> int:
         files.check_output_file("--json", args.json)
         files.check_distinct({"--json": args.json}, inputs)
 
-    from designer.controllers import controller_note, exact_grid_of, load_controller
+    from designer.controllers import as_run_on, controller_note, exact_grid_of, load_controller
     from designer.gains import Gains, paper_gains
 
     if args.gains:
         spec = load_controller(args.gains)
-    elif vehicle.is_paper:
+    elif vehicle.is_paper or args.allow_foreign_gains:
         spec = paper_gains(args.paper or "state")
     else:
         raise InputError(f"there are no published gains for vehicle {vehicle.name!r}: give "
-                         f"--gains FILE")
+                         f"--gains FILE designed for it, or --allow-foreign-gains to certify "
+                         f"the paper's on it")
     source = f"controller file {args.gains!r}" if args.gains else f"gains {spec.name!r}"
     note = controller_note(spec, vehicle, allow_foreign=args.allow_foreign_gains, source=source)
+    if isinstance(spec, Gains) and (run := as_run_on(spec, vehicle)) is not spec:
+        spec = run  # certify what runs on this vehicle, over its range
+        note += (f"; certified as run on {vehicle.name!r}: K(alpha) at its range's ends "
+                 f"{'/'.join(f'{m:g}' for m in spec.vertex_sprung_mass_kg)} kg")
     if not isinstance(spec, Gains):
         grid = exact_grid_of(spec, vehicle.car, vehicle.mass_range, delay_bound_s)
         cli.echo(f"{spec.name!r} is a {spec.kind} controller: the LMI certificate of (31)-(40) "
