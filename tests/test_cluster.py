@@ -113,9 +113,10 @@ def test_random_roads_split_into_tasks_merge_to_the_whole_run_exactly():
     from validate.scenarios.random import RandomScenario, merge_random, run_random, split_random
     from validate.sim.controllers import Controller
 
+    # On a 5 ms step (a fifth of the steps): the split is exact on any grid.
     scenario = RandomScenario(controllers=(Controller("state", paper_gains("state")),),
                               sprung_masses_kg=(256.0, 384.0), delays_s=(0.0, 0.01, 0.02),
-                              n_roads=3, psd_delays_s=(0.01,), keep_road=1)
+                              n_roads=3, psd_delays_s=(0.01,), keep_road=1, timestep_s=5e-3)
     parts = split_random(scenario, sims_per_task=6)  # 2 delays x 3 roads per active part
     assert len(parts) == 2 + 2 * 2 and all(not p.with_passive for p in parts)
     whole = run_random(scenario)
