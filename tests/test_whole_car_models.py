@@ -33,7 +33,8 @@ PEAK_AGREEMENT = 0.005
 # exact ZOH discretisations of different size (measured 3e-14).
 LINEAR_DECOUPLING = 1e-9
 # MuJoCo against the linear twin on the paper's bump at 10 % of its height: the geometry left
-# out is second order in angles of ~6 mrad, ~1e-5 relative (measured); RK4 adds ~1e-9.
+# out is second order in angles of ~6 mrad, ~1e-5 relative (measured 1.3e-5 corner, 2.1e-5
+# body, on 0.1 ms and on 1 ms steps alike: RK4 adds ~1e-9).
 SMALL_INPUT_AGREEMENT = 1e-4
 # Round-off of a roll that symmetry makes zero (rad).
 ROLL_ROUND_OFF_RAD = 1e-12
@@ -118,10 +119,11 @@ def test_the_paper_bump_on_the_decoupled_car_reproduces_table_2():
 @pytest.mark.parametrize("delay_s", [0.0, 0.05])
 def test_mujoco_equals_the_linear_twin_on_a_small_bump(name, delay_s):
     """The paper's bump at 10 % of its height, passive and the published state gains: every
-    peak of every corner and of the body within 0.5 % (measured ~1e-5)."""
+    peak of every corner and of the body within 1e-4 (measured ~1e-5), on 1 ms steps (a tenth
+    of the cost of 0.1 ms, the same differences)."""
     car = load_whole_car(name)
     result = run_whole_car_bump(WholeCarBumpScenario(
-        car=car, road=TwoTrackBump(height_m=0.01), delay_s=delay_s, timestep_s=DT_S,
+        car=car, road=TwoTrackBump(height_m=0.01), delay_s=delay_s, timestep_s=1e-3,
         controllers=(PASSIVE, STATE), compare_quarter_car=False))
     for o in result.outcomes:
         assert o.diverged is None
