@@ -6,7 +6,7 @@ import contextlib
 import io
 import json
 import math
-import subprocess
+import runpy
 import sys
 from pathlib import Path
 
@@ -128,10 +128,12 @@ def test_the_api_compares_with_the_same_checks():
     assert math.isfinite(standing.gamma1)
 
 
-def test_the_example_runs_and_writes_its_controller(tmp_path):
-    run = subprocess.run([sys.executable, str(ROOT / "examples" / "lqr_on_a_preset.py"),
-                          str(tmp_path)], capture_output=True, text=True, timeout=600)
-    assert run.returncode == 0, run.stderr
-    assert "1. " in run.stdout and "my-lqr" in run.stdout
+def test_the_example_runs_and_writes_its_controller(tmp_path, monkeypatch, capsys):
+    # Run as `python examples/lqr_on_a_preset.py DIR` runs it, in this process (a subprocess
+    # spent a fresh interpreter's imports on it).
+    monkeypatch.setattr(sys, "argv", ["lqr_on_a_preset.py", str(tmp_path)])
+    runpy.run_path(str(ROOT / "examples" / "lqr_on_a_preset.py"), run_name="__main__")
+    printed = capsys.readouterr().out
+    assert "1. " in printed and "my-lqr" in printed
     written = json.loads((tmp_path / "my-lqr.json").read_text())
     assert written["kind"] == "lti" and written["vehicle"]["name"] == "matlab-robust-control"
