@@ -345,9 +345,10 @@ API_CELLS = [("bump", k, s) for k in ("paper", "file", "full") for s in ("pair",
     [("random", k, s) for k in ("preset", "half") for s in ("static", "lti")] + \
     [("compare", "file", "lti"), ("certify", "file", "static"), ("certify", "paper", "pair")]
 API_XFAIL = {}
-# With `-m slow` (~30 s of CPU): the half car's random roads run in the default set with the
-# lti file, static gains on the preset.
-API_SLOW = {("random", "half", "static")}
+# With `-m slow` (each ~10 s of CPU on the loaded 2-core machine): the half car's random roads
+# run in the default set with the lti file, static gains on the preset; the full car's bump
+# with the Python controller, the pair on the paper's car and through the command line.
+API_SLOW = {("random", "half", "static"), ("bump", "full", "pair")}
 
 
 def api_cells():
