@@ -427,14 +427,17 @@ def timestep_from_args(args: argparse.Namespace, option: str = "--timestep-s") -
     return inputs.time_step(names(timestep_s=option), value)
 
 
-def delay_from_args(delay_ms: float | None, timestep_s: float) -> float:
-    """--delay-ms as seconds (None, not given: 0), checked: finite, >= 0, within the cap and
-    a whole number of time steps (validate.scenarios.inputs.delay)."""
+def delay_from_args(delay_ms: float | None, timestep_s: float, option: str = "--delay-ms"
+                    ) -> float:
+    """--delay-ms (or the `option` it came from, e.g. --delays-ms) as seconds (None, not
+    given: 0), checked: finite, >= 0, within the cap and a whole number of time steps
+    (validate.scenarios.inputs.delay)."""
     from validate.scenarios import inputs
 
     if delay_ms is None:
         return 0.0
-    return inputs.delay(names(), delay_ms * 1e-3, timestep_s, None)[0]
+    return inputs.delay(names(delay_s=(option, 1e3, " ms")), delay_ms * 1e-3, timestep_s,
+                        None)[0]
 
 
 def parse_spec(option: str, text: str, kinds: dict[str, tuple[tuple[str, ...], tuple[str, ...]]]
