@@ -56,6 +56,7 @@ def _base(function: str, tmp: str) -> dict:
                                      progress=PROGRESS.append),
         "validate.road": dict(path=ROAD, controllers=["passive"], speed_kmh=36.0, mass_kg=320.0,
                               progress=PROGRESS.append),
+        "validate.frf": dict(controllers=["state"], frequencies_hz=[2.0], timestep_s=4e-4),
         "validate.compare": dict(progress=PROGRESS.append),  # the built-ins: minutes of work
         "validate.controller": dict(obj="passive"),
         "validate.load_vehicle": dict(name_or_path=None),
@@ -135,6 +136,17 @@ CASES = (
        ("validate.road", "resample", "yes", InputError),
        ("validate.road", "fill_nan", "zero", InputError),
        ("validate.road", "load_case", "full", InputError)]
+    + [("validate.frf", "controllers", 5, InputError),
+       ("validate.frf", "vehicle", "no-such-car", InputError),
+       ("validate.frf", "mass_kg", "256", InputError),
+       ("validate.frf", "delay_s", -1.0, InputError),
+       ("validate.frf", "load_case", "full", InputError),  # a quarter car has no load cases
+       ("validate.frf", "post", "pitch", InputError),  # nor posts
+       ("validate.frf", "frequencies_hz", [1.0, 1.0], ScenarioError),
+       ("validate.frf", "amplitude_m_per_s", 2.0, ScenarioError),
+       ("validate.frf", "timestep_s", 0, InputError),
+       ("validate.frf", "allow_mass_outside_range", "yes", InputError),
+       ("validate.frf", "allow_foreign_gains", 1, InputError)]
     + [("validate.compare", "controllers", [], InputError),
        ("validate.compare", "controllers", ["passive"], InputError),
        ("validate.compare", "controllers", [5], InputError),

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["bump", "random_road", "road", "compare", "controller", "load_vehicle", "BumpResult",
+__all__ = ["bump", "random_road", "road", "frf", "compare", "controller", "load_vehicle", "BumpResult",
            "RandomResult", "CompareResult", "Effects", "Bump"]
 
 
