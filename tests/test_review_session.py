@@ -182,3 +182,19 @@ def test_frf_checks_its_mass_as_every_command_does(tmp_path, capsys):
     code, _, err = run("validate", ["frf", "--mass", "1e-300", "--frequencies", "1",
                                     "--out", str(tmp_path / "f")], capsys)
     assert code == 2 and len(err.strip().splitlines()) == 1 and "--mass" in err, err
+
+
+@pytest.mark.xfail(strict=True, reason="owner SPEED-SWEEPS: validate/scenarios/jitter.py")
+def test_jitter_checks_an_lti_controllers_period_before_the_work(tmp_path, capsys):
+    """Every other command refuses an lti control period that is not whole steps before any
+    work; validate jitter printed 'jitter amplitude 0 ms: 30 series', simulated, then refused
+    (two stderr lines). Owner SPEED-SWEEPS: validate/scenarios/jitter.py:187, JitterSweep's
+    checks lack validate.sim.controllers.check_controllers(self.controllers, ...)."""
+    lti = tmp_path / "lti.json"
+    lti.write_text(json.dumps({"kind": "lti", "name": "odd-period", "C_y": [[0, 0, 1, 0]],
+                               "A": [[0.5]], "B": [[1.0]], "C": [[0.0]], "D": [[-1500.0]],
+                               "dt_s": 0.0015}))
+    code, out, err = run("validate", ["jitter", "--smoke", "--gains", str(lti),
+                                      "--out", str(tmp_path / "j")], capsys)
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1, err
+    assert "control period 0.0015 s" in err
