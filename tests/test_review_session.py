@@ -198,3 +198,20 @@ def test_jitter_checks_an_lti_controllers_period_before_the_work(tmp_path, capsy
                                       "--out", str(tmp_path / "j")], capsys)
     assert code == 2 and out == "" and len(err.strip().splitlines()) == 1, err
     assert "control period 0.0015 s" in err
+
+
+@pytest.mark.xfail(strict=True, reason="owner DUP: designer/cli/export_fmu.py")
+def test_export_fmu_names_a_control_period_beyond_the_cap(tmp_path, capsys):
+    """designer export-fmu --control-period-s 1e300 said 'A must be finite' (the overflowed
+    discretisation), not naming the option; controller files cap control_period_s at
+    designer.controllers.MAX_CONTROL_PERIOD_S (1 s). Owner DUP: designer/cli/export_fmu.py:50
+    (check it against that cap beside cli.positive)."""
+    lti = tmp_path / "lti.json"
+    lti.write_text(json.dumps({"kind": "lti", "name": "cont", "C_y": [[0, 0, 1, 0]],
+                               "A": [[-10.0]], "B": [[1.0]], "C": [[5.0]], "D": [[-1500.0]],
+                               "dt_s": None}))
+    code, _, err = run("designer", ["export-fmu", "--gains", str(lti), "--out",
+                                    str(tmp_path / "c.fmu"), "--control-period-s", "1e300"],
+                       capsys)
+    assert code == 2 and "--control-period-s" in err, err
+    assert not (tmp_path / "c.fmu").exists()
