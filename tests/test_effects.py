@@ -17,20 +17,25 @@ from validate.sim.controllers import select_controllers
 from validate.sim.roads import Bump, kmh_to_m_per_s
 
 DT_S = 1e-4
+# Where what is checked does not depend on the step (bit equality, agreement within 0.5 %, a
+# force clipped or lagging), a 1 ms step: a tenth of the cost.
+COARSE_DT_S = 1e-3
 # Issue 6: with the effects on but not reached, MuJoCo matches the linear model within 0.5 %.
 MODEL_AGREEMENT = 0.005
 REALISTIC = Effects(one_sided_tyre=True, bump_stops=True)
 
 
-def _run(mass, *, effects=Effects(), bump=Bump(), delay_s=0.0, estimated=None, controllers="all"):
+def _run(mass, *, effects=Effects(), bump=Bump(), delay_s=0.0, estimated=None, controllers="all",
+         timestep_s=DT_S):
     return run_bump(BumpScenario(car=PAPER_CAR.with_sprung_mass(mass), delay_s=delay_s, bump=bump,
-                                 timestep_s=DT_S, controllers=select_controllers(controllers),
+                                 timestep_s=timestep_s, controllers=select_controllers(controllers),
                                  effects=effects, estimated_mass_kg=estimated))
 
 
 def test_every_effect_off_equals_the_plain_model():
-    plain = _run(320.0, delay_s=0.02)
-    explicit = _run(320.0, delay_s=0.02, effects=Effects(), estimated=320.0)
+    plain = _run(320.0, delay_s=0.02, timestep_s=COARSE_DT_S)
+    explicit = _run(320.0, delay_s=0.02, effects=Effects(), estimated=320.0,
+                    timestep_s=COARSE_DT_S)
     for a, b in zip(plain.outcomes, explicit.outcomes, strict=True):
         np.testing.assert_array_equal(a.mujoco.state, b.mujoco.state)
         np.testing.assert_array_equal(a.linear.state, b.linear.state)
@@ -42,7 +47,8 @@ def test_every_effect_off_equals_the_plain_model():
 def test_paper_bump_with_one_sided_tyre_and_bump_stops_matches_linear(mass, delay_s):
     """The published gains keep the tyre load below static and |x1| < z_max, so neither
     effect is reached and MuJoCo with them is still the linear model."""
-    result = _run(mass, effects=REALISTIC, delay_s=delay_s, controllers="all")
+    result = _run(mass, effects=REALISTIC, delay_s=delay_s, controllers="all",
+                  timestep_s=COARSE_DT_S)
     for outcome in result.outcomes[1:]:  # the active controllers
         c = outcome.comparison
         assert outcome.events_mujoco.none and outcome.events_linear.none
@@ -81,11 +87,11 @@ def test_a_short_fast_bump_lifts_the_wheel_off_and_the_output_says_so(tmp_path, 
 def test_force_limit_saturates_the_actuator_and_lag_filters_it():
     bump = Bump(height_m=0.1, length_m=5.0)
     limited = _run(320.0, effects=Effects(actuator_force_limit_n=300.0), bump=bump,
-                   controllers="state").outcomes[0]
+                   controllers="state", timestep_s=COARSE_DT_S).outcomes[0]
     assert np.max(np.abs(limited.mujoco.actuator_force_n)) == pytest.approx(300.0)
     assert limited.events_mujoco.saturation
     lagged = _run(320.0, effects=Effects(actuator_lag_s=0.01), bump=bump,
-                  controllers="state").outcomes[0]
+                  controllers="state", timestep_s=COARSE_DT_S).outcomes[0]
     # A first-order lag: the force trails the command, never overshooting its peak.
     assert np.max(np.abs(lagged.mujoco.actuator_force_n)) < np.max(np.abs(lagged.mujoco.commanded_force_n))
     assert not np.allclose(lagged.mujoco.state, lagged.linear.state, atol=1e-6)
