@@ -29,12 +29,12 @@ GA_PROTOCOL_EVALUATIONS = 50 * 80 * 300  # runs x population x generations (pape
 
 def _random_roads(address: str, roads: int) -> tuple[float, int]:
     from suite.cluster import TaskRunner
-    from validate.scenarios.random import run_random_split
+    from validate.scenarios.random import run_random_split, simulated_steps
     from validate.scenarios.report import ReportConfig
 
     config = ReportConfig()
     scenario = replace(config.random_scenario(config.controllers()), n_roads=roads)
-    steps = _steps(scenario)
+    steps = simulated_steps(scenario)
     with TaskRunner(scheduler=address) as runner:
         start = time.perf_counter()
         run_random_split(scenario, runner)
@@ -92,21 +92,15 @@ def main() -> None:
     print(f"load average after: {os.getloadavg()[0]:.2f}")
 
 
-def _steps(s) -> int:
-    """Simulated steps of a random-road scenario, both models."""
-    return sum(2 * s.n_roads * len(s.delays_of(c)) * len(s.sprung_masses_kg)
-               * round((s.lead_in_s(c) + s.window_s) / s.timestep_s) for c in s.controllers)
-
-
 def _full_report_task_steps(n_workers: int) -> list[int]:
     """Simulated steps of each task of the full report's random roads on n_workers."""
-    from validate.scenarios.random import sims_per_task, split_random
+    from validate.scenarios.random import sims_per_task, simulated_steps, split_random
     from validate.scenarios.report import ReportConfig
 
     config = ReportConfig()
     scenario = config.random_scenario(config.controllers())
     parts = split_random(scenario, sims_per_task=sims_per_task(scenario, n_workers))
-    return [_steps(p) for p in parts]
+    return [simulated_steps(p) for p in parts]
 
 
 def _makespan(tasks: list[int], workers: int) -> int:

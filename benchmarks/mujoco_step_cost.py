@@ -7,7 +7,8 @@ Prints microseconds per simulated step (wall time / (simulations x steps)) for
      loops of validate.sim.batch (MuJoCo on one MjData), the per-step cost of one simulation;
   3. mujoco.batch.Batch: step only, and forward + step (with and without the idle collision
      and constraint stages), and step with them off, which is what the rollouts step;
-  4. validate.sim.batch.rollout_mujoco_batch (the whole closed loop the report runs);
+  4. validate.sim.batch.rollout_mujoco_batch (the whole closed loop), on --nthread threads, and
+     as one batch per thread side by side (what the report's random roads run);
   5. validate.sim.batch.rollout_linear_batch, for scale.
 The machine's load average is printed too: on 2 cores another busy process halves the batch.
 """
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import threading
 import time
 
 import mujoco
@@ -98,10 +100,28 @@ def main() -> int:
     start = time.perf_counter()
     rollout_mujoco_batch([qc] * nsim, Fs, [road] * nsim, delay_steps=10, nthread=args.nthread)
     _show("rollout_mujoco_batch:", start, nsim, steps, "(closed loop, delay line, checks)")
+    side = args.nthread or os.cpu_count() or 1
+    if side > 1 and nsim >= side:
+        start = time.perf_counter()
+        _side_by_side(qc, Fs, road, side)
+        _show(f"  {side} batches side by side:", start, nsim, steps,
+              "(one thread each, as validate.scenarios.random runs them)")
     start = time.perf_counter()
     rollout_linear_batch([PAPER_CAR] * nsim, Fs, [road] * nsim, delay_steps=10)
     _show("rollout_linear_batch:", start, nsim, steps)
     return 0
+
+
+def _side_by_side(qc, Fs: np.ndarray, road: SampledRoad, threads: int) -> None:
+    """The rollouts of Fs's simulations as `threads` batches at once, one MuJoCo thread each."""
+    parts = np.array_split(np.arange(Fs.shape[0]), threads)
+    workers = [threading.Thread(target=rollout_mujoco_batch, args=([qc] * p.size, Fs[p],
+                                                                  [road] * p.size),
+                                kwargs=dict(delay_steps=10, nthread=1)) for p in parts]
+    for w in workers:
+        w.start()
+    for w in workers:
+        w.join()
 
 
 if __name__ == "__main__":

@@ -47,10 +47,16 @@ Choices (measured with the linear batch on class C at 72 km/h, 10 roads; see the
 
 from __future__ import annotations
 
+import collections
+import functools
 import math
+import os
+import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Future
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 from scipy.signal import periodogram
@@ -79,7 +85,7 @@ from validate.sim.defaults import RANDOM_N_ROADS, RANDOM_TIMESTEP_S
 from validate.sim.delay import DelayProfile
 from validate.sim.load import LoadEvent
 from validate.sim.loop import PAPER_LOOP, LoopExtensions, LoopRecord, mis_scheduled
-from validate.sim.roads import RandomRoad, kmh_to_m_per_s, sample
+from validate.sim.roads import RandomRoad, SampledRoad, kmh_to_m_per_s, sample
 from validate.sim.timegrid import delay_steps
 from validate.sim.trajectory import Trajectory
 
@@ -479,79 +485,94 @@ def _run_random(scenario: RandomScenario, *, chunk_sims: int,
     road_rms = np.zeros(s.n_roads)
     costs = {"mujoco_s": 0.0, "linear_s": 0.0, "steps_per_model": 0.0}
 
+    threads = _chunk_threads(s, sum(len(sims) for sims in sims_by_lead.values()))
+    sampled: dict[float, tuple[SampledRoad, ...]] = {}
+    chunks: list[tuple[float, int, int, list[_Sim]]] = []  # lead, first, of how many, sims
     for lead, sims in sims_by_lead.items():
         i0 = int(round(lead / dt))
-        sampled = [sample(r, duration_s=lead + window, timestep_s=dt).starting_at_zero()
-                   for r in roads]
-        for r, road in enumerate(sampled):
+        sampled[lead] = sampled_roads(s, lead + window, threads=threads)
+        for r, road in enumerate(sampled[lead]):
             z = road.displacement_m[i0:i0 + n_window]
             road_rms[r] = np.sqrt(np.mean(np.square(z - np.mean(z))))
-        per_batch = budget.sims_per_batch(int(round((lead + window) / dt)), chunk_sims)
-        for start in range(0, len(sims), per_batch):
-            chunk = sims[start:start + per_batch]
-            if progress:
-                progress(f"roads: simulations {start + 1}-{start + len(chunk)} of {len(sims)} "
-                         f"({lead + window:g} s, {int(round((lead + window) / dt))} steps each)")
-            F = ControlLaw([c.controller for c in chunk],
-                           [s.estimated_mass_kg or c.car.sprung_mass_kg for c in chunk],
-                           timestep_s=dt)
-            rds = [sampled[c.road] for c in chunk]
-            d = np.array([c.delay_steps for c in chunk])
-            # The passive suspension has no actuator: its delay line stays the constant one.
-            ext = s.extensions.shifted(lead)
-            unprofiled = replace(ext, delay_profile=None)
-            each = [unprofiled if c.controller.is_passive else ext for c in chunk]
-            t0 = time.perf_counter()
-            out = {"mujoco": rollout_mujoco_batch([models[c.car.sprung_mass_kg] for c in chunk],
-                                                  F, rds, delay_steps=d,
-                                                  nthread=s.batch_threads, extensions=each)}
-            t1 = time.perf_counter()
-            out["linear"] = rollout_linear_batch([c.car for c in chunk], F, rds, delay_steps=d,
-                                                 extensions=each)
-            costs["mujoco_s"] += t1 - t0
-            costs["linear_s"] += time.perf_counter() - t1
-            costs["steps_per_model"] += len(chunk) * (rds[0].velocity_m_per_s.size + 1)
-            for model, bt in out.items():
-                for j, sim in enumerate(chunk):
-                    diverged[model][sim.case][sim.road] = bt.diverged[j]
-                    if bt.diverged[j]:
-                        continue
-                    win = slice(i0, i0 + n_window)
-                    traj = bt.trajectory(j, controller=sim.controller.name)
-                    if bt.loop is None:
-                        events[model][sim.case][sim.road] = find_events(
-                            traj, sim.car, delay_steps=sim.delay_steps,
-                            actuator_force_limit_n=force_limit)
-                        values = _rms_of(bt.state[j, win], bt.sprung_accel_m_per_s2[j, win],
-                                         sim.car)
-                    else:
-                        record = bt.loop.record(j)
-                        events[model][sim.case][sim.road] = loop_events(
-                            traj, record, sim.car, actuator_force_limit_n=force_limit)
-                        loops[model][sim.case][sim.road] = loop_report(traj, record, sim.car)
-                        records[sim.case].append(record)
-                        values = _rms_of(bt.state[j, win], bt.sprung_accel_m_per_s2[j, win],
-                                         sim.car, record.sprung_mass_kg[win]
-                                         if s.extensions.load_events else None)
-                    rms[model][sim.case, sim.road] = [values[q] for q in RMS_QUANTITIES]
-                    peak = np.max(np.abs(bt.state[j, :, :2]), axis=0)
-                    limits[model][sim.case, sim.road] = (
-                        peak[0] / sim.car.max_suspension_deflection_m,
-                        sim.car.tyre_stiffness_n_per_m * peak[1] / sim.car.static_tyre_load_n)
-                    if s.comfort:  # the whole record filtered, the window evaluated
-                        a_w[model][sim.case, sim.road] = comfort_metrics(
-                            bt.sprung_accel_m_per_s2[j, :i0 + n_window], dt, WK,
-                            discard_s=i0 * dt).a_w_m_per_s2
-                    if sim.case in psd_cases:
-                        psd_freq, p = periodogram(bt.sprung_accel_m_per_s2[j, win], fs=1.0 / dt,
-                                                  window="boxcar", detrend=False,
-                                                  scaling="density")
-                        key = (model, sim.case)
-                        psd_sum[key] = psd_sum.get(key, 0.0) + p
-                    if s.keep_road is not None and sim.road == s.keep_road:
-                        controller, m, dl = case_keys[sim.case]
-                        trajectories[(controller.name, m, dl, model)] = bt.trajectory(
-                            j, controller=controller.name)
+        size = _chunk_size(len(sims), int(round((lead + window) / dt)), chunk_sims, threads)
+        chunks += [(lead, a, len(sims), sims[a:a + size]) for a in range(0, len(sims), size)]
+
+    def simulate(item: tuple[float, int, int, list[_Sim]]) -> tuple[dict, float, float]:
+        lead, _, _, chunk = item
+        F = ControlLaw([c.controller for c in chunk],
+                       [s.estimated_mass_kg or c.car.sprung_mass_kg for c in chunk],
+                       timestep_s=dt)
+        rds = [sampled[lead][c.road] for c in chunk]
+        d = np.array([c.delay_steps for c in chunk])
+        # The passive suspension has no actuator: its delay line stays the constant one.
+        ext = s.extensions.shifted(lead)
+        unprofiled = replace(ext, delay_profile=None)
+        each = [unprofiled if c.controller.is_passive else ext for c in chunk]
+        t0 = time.perf_counter()
+        out = {"mujoco": rollout_mujoco_batch([models[c.car.sprung_mass_kg] for c in chunk],
+                                              F, rds, delay_steps=d,
+                                              nthread=1 if threads > 1 else s.batch_threads,
+                                              extensions=each)}
+        t1 = time.perf_counter()
+        out["linear"] = rollout_linear_batch([c.car for c in chunk], F, rds, delay_steps=d,
+                                             extensions=each)
+        return out, t1 - t0, time.perf_counter() - t1
+
+    def started(item: tuple[float, int, int, list[_Sim]]) -> None:
+        lead, first, total, chunk = item
+        if progress:
+            progress(f"roads: simulations {first + 1}-{first + len(chunk)} of {total} "
+                     f"({lead + window:g} s, {int(round((lead + window) / dt))} steps each)")
+
+    for (lead, _, _, chunk), (out, mujoco_s, linear_s) in zip(
+            chunks, _in_order(simulate, chunks, threads=threads, started=started), strict=True):
+        i0 = int(round(lead / dt))
+        # Batches run side by side count their share of the cores' time.
+        costs["mujoco_s"] += mujoco_s / threads
+        costs["linear_s"] += linear_s / threads
+        costs["steps_per_model"] += len(chunk) * (sampled[lead][0].velocity_m_per_s.size + 1)
+        for model, bt in out.items():
+            diverged_of = bt.diverged  # a tuple over the batch, built once
+            for j, sim in enumerate(chunk):
+                diverged[model][sim.case][sim.road] = diverged_of[j]
+                if diverged_of[j]:
+                    continue
+                win = slice(i0, i0 + n_window)
+                traj = bt.trajectory(j, controller=sim.controller.name)
+                if bt.loop is None:
+                    events[model][sim.case][sim.road] = find_events(
+                        traj, sim.car, delay_steps=sim.delay_steps,
+                        actuator_force_limit_n=force_limit)
+                    values = _rms_of(bt.state[j, win], bt.sprung_accel_m_per_s2[j, win],
+                                     sim.car)
+                else:
+                    record = bt.loop.record(j)
+                    events[model][sim.case][sim.road] = loop_events(
+                        traj, record, sim.car, actuator_force_limit_n=force_limit)
+                    loops[model][sim.case][sim.road] = loop_report(traj, record, sim.car)
+                    records[sim.case].append(record)
+                    values = _rms_of(bt.state[j, win], bt.sprung_accel_m_per_s2[j, win],
+                                     sim.car, record.sprung_mass_kg[win]
+                                     if s.extensions.load_events else None)
+                rms[model][sim.case, sim.road] = [values[q] for q in RMS_QUANTITIES]
+                peak = np.max(np.abs(bt.state[j, :, :2]), axis=0)
+                limits[model][sim.case, sim.road] = (
+                    peak[0] / sim.car.max_suspension_deflection_m,
+                    sim.car.tyre_stiffness_n_per_m * peak[1] / sim.car.static_tyre_load_n)
+                if s.comfort:  # the whole record filtered, the window evaluated
+                    a_w[model][sim.case, sim.road] = comfort_metrics(
+                        bt.sprung_accel_m_per_s2[j, :i0 + n_window], dt, WK,
+                        discard_s=i0 * dt).a_w_m_per_s2
+                if sim.case in psd_cases:
+                    psd_freq, p = periodogram(bt.sprung_accel_m_per_s2[j, win], fs=1.0 / dt,
+                                              window="boxcar", detrend=False,
+                                              scaling="density")
+                    key = (model, sim.case)
+                    psd_sum[key] = psd_sum.get(key, 0.0) + p
+                if s.keep_road is not None and sim.road == s.keep_road:
+                    controller, m, dl = case_keys[sim.case]
+                    trajectories[(controller.name, m, dl, model)] = bt.trajectory(
+                        j, controller=controller.name)
 
     frozen = [_frozen_time(controller, cars[m], s, records[i])
               for i, (controller, m, _) in enumerate(case_keys)] if extended else None
@@ -573,7 +594,10 @@ def _run_random(scenario: RandomScenario, *, chunk_sims: int,
                 a_w_m_per_s2=a_w[model][i].copy() if s.comfort else None,
                 peak_suspension_limit_ratio=limits[model][i, :, 0].copy(),
                 peak_tyre_load_ratio=limits[model][i, :, 1].copy()))
-    return RandomResult(s, tuple(cases), road_rms, trajectories, costs)
+    # The kept road's series in case order, whichever batch ran them.
+    kept = {key: trajectories[key] for model in MODELS for c, m, d in case_keys
+            if (key := (c.name, m, d, model)) in trajectories}
+    return RandomResult(s, tuple(cases), road_rms, kept, costs)
 
 
 def _frozen_time(controller: Controller, car: QuarterCar, s: RandomScenario,
@@ -588,11 +612,97 @@ def _frozen_time(controller: Controller, car: QuarterCar, s: RandomScenario,
                                  records=records)
 
 
+# Batches side by side hold at least this many simulations each: below it a batch's fixed
+# per-step cost (~20 us a step on each model) outweighs what running side by side saves.
+MIN_SIMS_SIDE_BY_SIDE = 32
+
+
+def _chunk_threads(s: RandomScenario, n_sims: int) -> int:
+    """How many batches of the n_sims simulations run side by side, each on one MuJoCo
+    thread: one per core of `batch_threads` (0: every core). A batch's Python part (road
+    writes, state reads, the delay line, the checks, the whole linear model: about a tenth of
+    its time) then runs while the others step, where one batch on every core leaves them idle
+    during it. 1 (one batch at a time on `batch_threads` threads) for a part of a split
+    scenario (batch_threads 1), a small run, and code controllers (Python, FMU), which run on
+    the caller's thread."""
+    if s.batch_threads == 1 or not all(c.is_linear for c in s.controllers):
+        return 1
+    return max(1, min(s.batch_threads or os.cpu_count() or 1, n_sims // MIN_SIMS_SIDE_BY_SIDE))
+
+
+def _chunk_size(n_sims: int, steps_each: int, chunk_sims: int, threads: int) -> int:
+    """Simulations per batch: at most `chunk_sims` and the memory budget of the batches held
+    at once; side by side, a whole number of rounds of `threads` equal batches."""
+    if threads == 1:
+        return budget.sims_per_batch(steps_each, chunk_sims)
+    held = threads + 1  # those running and the one being read
+    most = max(1, budget.sims_per_batch(steps_each, chunk_sims * held) // held)
+    return math.ceil(n_sims / (threads * math.ceil(n_sims / (threads * most))))
+
+
+def _in_order(function: Callable[[Any], Any], items: Sequence[Any], *, threads: int,
+              started: Callable[[Any], None] = lambda _: None) -> Iterator[Any]:
+    """function(item) for each item, yielded in order, up to `threads` of them computing at
+    once on daemon threads (nothing waits for them: an interrupt of the caller ends the command
+    at once); `started(item)` is called on the caller's thread as each starts."""
+    def start(item: Any) -> Future:
+        started(item)
+        future: Future = Future()
+
+        def run() -> None:
+            try:
+                future.set_result(function(item))
+            except BaseException as exc:  # raised on the caller's thread by result()
+                future.set_exception(exc)
+        threading.Thread(target=run, daemon=True).start()
+        return future
+
+    if threads <= 1:
+        for item in items:
+            started(item)
+            yield function(item)
+        return
+    pending = collections.deque(start(item) for item in items[:threads])
+    for k in range(threads, len(items) + threads):
+        result = pending.popleft().result()
+        if k < len(items):
+            pending.append(start(items[k]))
+        yield result
+
+
+@functools.lru_cache(maxsize=4)
+def _sampled(road_class: str, speed_m_per_s: float, seed: int, n_roads: int, timestep_s: float,
+             duration_s: float, threads: int) -> tuple[SampledRoad, ...]:
+    rng = np.random.default_rng(seed)
+    roads = [RandomRoad.iso_class(road_class, speed_m_per_s=speed_m_per_s, seed=rng)
+             for _ in range(n_roads)]
+    out = tuple(_in_order(lambda r: sample(r, duration_s=duration_s, timestep_s=timestep_s)
+                          .starting_at_zero(), roads, threads=threads))
+    for road in out:  # shared by every run of this process that asks for them
+        for a in (road.time_s, road.displacement_m, road.velocity_m_per_s):
+            a.setflags(write=False)
+    return out
+
+
+def sampled_roads(s: RandomScenario, duration_s: float, *, threads: int = 1
+                  ) -> tuple[SampledRoad, ...]:
+    """The scenario's seeded roads (`RandomScenario.roads`) on its time grid over duration_s
+    [s], each starting at 0 (read-only). Kept for the next call: every task of a split sweep
+    that a worker process runs needs the same roads (sampling 50 roads of 200 harmonics is
+    ~2-4 s of CPU for each lead-in). Sampled on `threads` threads (numpy's sine computes
+    outside the GIL)."""
+    return _sampled(s.road_class, s.speed_m_per_s, s.seed, s.n_roads, s.timestep_s, duration_s,
+                    threads)
+
+
 # A task of a split scenario holds at most about this many simulations: one batch's worth,
 # so splitting costs no batching efficiency (validate.sim.batch.DEFAULT_CHUNK_SIMS); on a
 # large cluster fewer, down to one delay's roads, so that every worker gets several tasks.
+# Two tasks a worker keep the batches large (a batch's fixed cost is ~40 us a step on the
+# two models: 0.4 us a sim-step at 110 simulations, 0.7 at 55) while the longest-first order
+# of `run_random_split` keeps the tail short: the last tasks are the short passive ones.
 SIMS_PER_TASK = DEFAULT_CHUNK_SIMS
-TASKS_PER_WORKER = 4
+TASKS_PER_WORKER = 2
 
 
 def sims_per_task(scenario: RandomScenario, n_workers: int) -> int:
@@ -645,9 +755,19 @@ def run_random_split(scenario: RandomScenario, runner: TaskRunner | None = None,
     if runner is None:
         return run_random(scenario, progress=progress)
     parts = split_random(scenario, sims_per_task=sims_per_task(scenario, runner.n_workers))
-    parts = run_tasks(runner, run_random, [dict(scenario=p) for p in parts],
-                      progress=progress, what="random-road tasks")
-    return merge_random(scenario, parts)
+    # Longest first: the last tasks, which can leave a worker idle while another finishes, are
+    # then the shortest (the passive parts: one delay).
+    order = sorted(range(len(parts)), key=lambda i: -simulated_steps(parts[i]))
+    results = run_tasks(runner, run_random, [dict(scenario=parts[i]) for i in order],
+                        progress=progress, what="random-road tasks")
+    by_part = dict(zip(order, results, strict=True))
+    return merge_random(scenario, [by_part[i] for i in range(len(parts))])
+
+
+def simulated_steps(s: RandomScenario) -> int:
+    """Simulated steps of a random-road scenario on both models."""
+    return sum(2 * s.n_roads * len(s.delays_of(c)) * len(s.sprung_masses_kg)
+               * round((s.lead_in_s(c) + s.window_s) / s.timestep_s) for c in s.controllers)
 
 
 def single_case_scenario(controllers: Sequence[Controller], *, car: QuarterCar, delay_s: float,
