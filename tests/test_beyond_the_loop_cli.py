@@ -153,14 +153,17 @@ def test_an_explicit_constant_profile_gives_the_default_runs_numbers(tmp_path, c
     docs = {}
     for name, extra in (("default", []), ("constant", ["--delay-profile", "constant"])):
         out = tmp_path / f"{name}.json"
-        code, stdout, _ = _run(["bump", "--mass", "256", "--delay-ms", "50", *extra,
-                                "--json", str(out), "--no-recording"], capsys)
+        # state feedback alone (the output feedback's loop runs the same code: two thirds
+        # fewer of the paper's 0.1 ms bump runs)
+        code, stdout, _ = _run(["bump", "--mass", "256", "--delay-ms", "50", "--controller",
+                                "state", *extra, "--json", str(out), "--no-recording"], capsys)
         assert code == EXIT_OK and "outside the certificate" not in stdout
         assert "paper Table 2, tau = 50 ms" in stdout  # still the paper's case
         docs[name] = json.loads(out.read_text())
     default, constant = docs["default"], docs["constant"]
     assert constant["outside_certificate"] is None and default["outside_certificate"] is None
     assert constant["delay_profile"]["kind"] == "constant" and default["delay_profile"] is None
+    assert {r["controller"] for r in default["results"]} == {"state"}
     for a, b in zip(default["results"], constant["results"], strict=True):
         for key in ("controller", "model", "peaks", "rms", "hard_limits", "paper_peaks",
                     "comfort_iso2631", "events"):
