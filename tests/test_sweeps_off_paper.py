@@ -251,12 +251,14 @@ def test_envelope_maps_a_python_controller_and_labels_the_vehicles_bound(suv):
     robustness maps and says why it has no envelope, instead of refusing the whole command."""
     out = suv["root"] / "envelope"
     code, printed = _main(["envelope", "--vehicle", suv["vehicle"], "--python-controller",
-                           suv["python"], "--reduced", "--out", str(out)])
+                           suv["python"], "--smoke", "--out", str(out)])
     assert code == EXIT_OK, printed
     doc = json.loads((out / "envelope.json").read_text())
     assert {p["controller"] for p in doc["envelope"]} == {"passive"}
     rows = [r for r in doc["mass_estimate"] if r["controller"] == "skyhook-py"]
-    assert len(rows) == 3 * 3 and all(r["peak_accel_mujoco"] > 0 for r in rows)
+    # the smoke size: the range's ends, two estimate errors
+    assert len(rows) == 2 * 2 and all(r["peak_accel_mujoco"] > 0 for r in rows)
+    assert {r["sprung_mass_kg"] for r in rows} == {400.0, 520.0}
     md = (out / "envelope.md").read_text()
     assert "- skyhook-py: a Python controller may be nonlinear" in md
     assert "### Delay beyond the 35 ms design bound" in md and "50 ms" not in md
