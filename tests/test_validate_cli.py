@@ -52,7 +52,7 @@ def test_designed_gains_file_replaces_the_published_ones(tmp_path, capsys):
     path.write_text(json.dumps(gains))
     out = tmp_path / "r.json"
     assert main(["bump", "--mass", "320", "--controller", "output", "--gains", str(path),
-                 "--json", str(out), "--no-recording"]) == EXIT_OK
+                 "--timestep-s", "1e-3", "--json", str(out), "--no-recording"]) == EXIT_OK
     doc = json.loads(out.read_text())
     assert {r["gains_name"] for r in doc["results"]} == {"my-output"}
     assert all(r["paper_peaks"] is None for r in doc["results"])  # not the paper's gains
@@ -62,7 +62,8 @@ def test_unstable_gains_are_reported_as_diverged(tmp_path, capsys, unstable_stat
     path = unstable_state_gains_path
     out = tmp_path / "r.json"
     code = main(["bump", "--mass", "320", "--controller", "state", "--gains", str(path),
-                 "--json", str(out), "--recording", str(tmp_path / "r.rrd")])
+                 "--timestep-s", "1e-3", "--json", str(out), "--recording",
+                 str(tmp_path / "r.rrd")])
     assert code == EXIT_VERDICT
     assert "DIVERGED" in capsys.readouterr().out
     doc = json.loads(out.read_text())
@@ -119,7 +120,7 @@ def test_bad_gains_file_exit_2(tmp_path, capsys, content):
 
 def test_mass_outside_range_runs_with_the_flag_and_warns(tmp_path, capsys):
     code = main(["bump", "--mass", "450", "--allow-mass-outside-range", "--controller", "state",
-                 "--no-recording"])
+                 "--timestep-s", "1e-3", "--no-recording"])
     assert code == EXIT_OK
     assert "outside the design range" in capsys.readouterr().err
 
@@ -141,5 +142,6 @@ def test_interrupted_recording_leaves_no_file(tmp_path, monkeypatch):
 
     monkeypatch.setattr(recording, "_bodies", interrupted)
     rec = tmp_path / "r.rrd"
-    assert main(["bump", "--mass", "320", "--controller", "state", "--recording", str(rec)]) == 130
+    assert main(["bump", "--mass", "320", "--controller", "state", "--timestep-s", "1e-3",
+                 "--recording", str(rec)]) == 130
     assert list(tmp_path.iterdir()) == []
