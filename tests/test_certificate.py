@@ -345,16 +345,17 @@ def test_three_vertices_and_mass_range_constructor():
 
 
 def test_cli_bench_writes_median_ms(tmp_path, capsys):
+    # one repeat per category: what is written, not the timing, is under test
     out = tmp_path / "bench.json"
-    assert main(["bench", "--repeats", "3", "--processes", "0", "--json", str(out)]) == 0
+    assert main(["bench", "--repeats", "1", "--processes", "0", "--json", str(out)]) == 0
     data = json.loads(out.read_text())
     assert data["median_ms"] == data["categories"]["paper_state"]["median_ms"] > 0
-    assert data["categories"]["paper_state"]["statuses"] == {"optimal": 3}
-    assert data["categories"]["unstable"]["statuses"] == {"prescreened_unstable": 3}
-    assert data["categories"]["stable_not_certified"]["statuses"] == {"infeasible": 3}
+    assert data["categories"]["paper_state"]["statuses"] == {"optimal": 1}
+    assert data["categories"]["unstable"]["statuses"] == {"prescreened_unstable": 1}
+    assert data["categories"]["stable_not_certified"]["statuses"] == {"infeasible": 1}
     # The baselines of the same run: Clarabel on the compiled problem, a rebuild per evaluation.
-    assert data["categories"]["clarabel_reused"]["statuses"] == {"optimal": 3}
-    assert data["categories"]["rebuilt_each_time"]["statuses"] == {"optimal": 3}
+    assert data["categories"]["clarabel_reused"]["statuses"] == {"optimal": 1}
+    assert data["categories"]["rebuilt_each_time"]["statuses"] == {"optimal": 1}
     printed = capsys.readouterr().out
     assert "target median <= 20 ms" in printed and "times faster than building" in printed
     assert main(["bench", "--repeats", "0"]) == 2
