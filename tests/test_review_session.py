@@ -119,7 +119,6 @@ def test_gains_as_run_on_another_range_are_the_same_law():
 
 # Failures in files this session does not own: strict xfail until their owner fixes them (an
 # XPASS fails the run, so the marker must then go).
-@pytest.mark.xfail(strict=True, reason="owner DUP: designer/fmu.py c_source")
 def test_a_controller_name_cannot_end_the_comment_of_an_exported_fmus_c_source(tmp_path, capsys):
     """designer/fmu.py c_source writes the name into a /* */ comment with '*/' replaced, but a
     backslash before a newline splices the lines before comments are read: '*\\<newline>/'
@@ -141,7 +140,6 @@ def test_a_controller_name_cannot_end_the_comment_of_an_exported_fmus_c_source(t
     assert "system(" not in spliced[spliced.index("*/"):], spliced[:400]
 
 
-@pytest.mark.xfail(strict=True, reason="owner DUP: suite/files.py _lock")
 def test_a_users_file_where_a_lock_would_go_is_neither_truncated_nor_deleted(tmp_path, capsys):
     """The lock `.NAME.lock` beside an output folder is opened, truncated, written with the pid
     and deleted, whatever it was: a user's `.out.lock` is lost, and one that is a hard link of
@@ -159,7 +157,6 @@ def test_a_users_file_where_a_lock_would_go_is_neither_truncated_nor_deleted(tmp
     assert (tmp_path / ".b.lock").read_text() == "notes of mine\n"
 
 
-@pytest.mark.xfail(strict=True, reason="owner IRI: validate/analysis/iri.py _accumulate")
 def test_an_iri_segment_longer_than_any_array_is_no_whole_segment(tmp_path, capsys):
     """--segment-m 1e20 (more samples than numpy can shape) raised ValueError 'Maximum allowed
     dimension exceeded' from reshape(0, m), where 4000 m on a 400 m profile says 'no whole
@@ -172,7 +169,6 @@ def test_an_iri_segment_longer_than_any_array_is_no_whole_segment(tmp_path, caps
     assert (code == EXIT_OK and "no whole segment" in out) or code == 2, (code, err)
 
 
-@pytest.mark.xfail(strict=True, reason="owner FRF-WHOLE: validate/cli/frf.py --mass")
 def test_frf_checks_its_mass_as_every_command_does(tmp_path, capsys):
     """validate frf --mass is a bare float: 1e-300 kg printed numpy's RuntimeWarning and then
     'A and A_d must be finite' (two lines, not naming --mass); 1e300 kg ran MuJoCo until it
@@ -184,12 +180,10 @@ def test_frf_checks_its_mass_as_every_command_does(tmp_path, capsys):
     assert code == 2 and len(err.strip().splitlines()) == 1 and "--mass" in err, err
 
 
-@pytest.mark.xfail(strict=True, reason="owner SPEED-SWEEPS: validate/scenarios/jitter.py")
 def test_jitter_checks_an_lti_controllers_period_before_the_work(tmp_path, capsys):
     """Every other command refuses an lti control period that is not whole steps before any
     work; validate jitter printed 'jitter amplitude 0 ms: 30 series', simulated, then refused
-    (two stderr lines). Owner SPEED-SWEEPS: validate/scenarios/jitter.py:187, JitterSweep's
-    checks lack validate.sim.controllers.check_controllers(self.controllers, ...)."""
+    (two stderr lines); JitterSweep now checks its controllers as every scenario does."""
     lti = tmp_path / "lti.json"
     lti.write_text(json.dumps({"kind": "lti", "name": "odd-period", "C_y": [[0, 0, 1, 0]],
                                "A": [[0.5]], "B": [[1.0]], "C": [[0.0]], "D": [[-1500.0]],
@@ -200,7 +194,6 @@ def test_jitter_checks_an_lti_controllers_period_before_the_work(tmp_path, capsy
     assert "control period 0.0015 s" in err
 
 
-@pytest.mark.xfail(strict=True, reason="owner DUP: designer/cli/export_fmu.py")
 def test_export_fmu_names_a_control_period_beyond_the_cap(tmp_path, capsys):
     """designer export-fmu --control-period-s 1e300 said 'A must be finite' (the overflowed
     discretisation), not naming the option; controller files cap control_period_s at

@@ -70,7 +70,12 @@ from validate.scenarios.loop_report import TimeVaryingCertificate, time_varying_
 from validate.scenarios.random import ACTIVE_LEAD_IN_S, RandomScenario, rms_over_window, run_random
 from validate.sim import budget
 from validate.sim.batch import rollout_linear_batch, rollout_mujoco_batch
-from validate.sim.controllers import ControlLaw, Controller, select_controllers
+from validate.sim.controllers import (
+    ControlLaw,
+    Controller,
+    check_controllers,
+    select_controllers,
+)
 from validate.sim.delay import DelayProfile
 from validate.sim.loop import LoopExtensions
 from validate.sim.roads import Bump, RandomRoad, SampledRoad, kmh_to_m_per_s, sample
@@ -185,6 +190,10 @@ class JitterSweep:
                                    self.timestep_s)
         sims = len(self.series_keys()) * len(amps) * (self.n_roads + 1) * 2
         budget.check_total("the jitter sweep", sims, steps)
+        # Every controller checked whole before any simulation, as every command does (an lti
+        # control period off the grid was refused after the first amplitude had run).
+        for m in self.sprung_masses_kg:
+            check_controllers(self.controllers, timestep_s=self.timestep_s, sprung_mass_kg=m)
 
     @property
     def designs(self) -> tuple[str, ...]:
