@@ -249,6 +249,8 @@ def is_slow(command, key, cset):
     (the refusals of the pair, the lti and the Python controller run in the default set)."""
     if command == "certify" and CARS[key].whole:
         return cset in ("passive", "static", "published") and (key, cset) != ("half", "published")
+    if (command, key, cset) == ("certify", "paper", "passive"):
+        return True  # certify's default is --paper state: the same solve as paper-published
     if command in SUBSET_IN_DEFAULT_SET and not CARS[key].whole:
         return (key, cset) not in SUBSET_IN_DEFAULT_SET[command]
     return command == "jitter" and not CARS[key].whole
