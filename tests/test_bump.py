@@ -68,8 +68,10 @@ def test_sprung_acceleration_matches_table_2_to_four_digits(paper_case):
         assert abs(c.mujoco.peaks["sprung_accel_m_per_s2"] - p.value) < 1.5e-3
 
 
+# (300 kg, 20 ms, c_t = 0) checks what (270 kg, 35 ms, c_t = 0) checks in the default run: slow.
 @pytest.mark.parametrize(("mass", "delay_ms", "tyre_damping"), [
-    (300.0, 20.0, 0.0), (270.0, 35.0, 0.0), (350.0, 10.0, 400.0), (320.0, 50.0, 1500.0)])
+    pytest.param(300.0, 20.0, 0.0, marks=pytest.mark.slow), (270.0, 35.0, 0.0),
+    (350.0, 10.0, 400.0), (320.0, 50.0, 1500.0)])
 def test_mujoco_matches_linear_beyond_the_tables(mass, delay_ms, tyre_damping):
     car = replace(PAPER_CAR.with_sprung_mass(mass), tyre_damping_n_s_per_m=tyre_damping)
     result = run_bump(BumpScenario(car=car, delay_s=delay_ms * 1e-3, bump=Bump(), timestep_s=DT_S,
