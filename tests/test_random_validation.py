@@ -87,9 +87,10 @@ def test_batch_reports_divergence_per_simulation():
 
 @pytest.fixture(scope="module")
 def sweep():
-    """Both published gain sets, three masses, delays 0/10/25/50 ms, 4 roads."""
+    """Both published gain sets, three masses, delays 0/10/25/50 ms, 2 roads (the RMS over a
+    whole road period does not depend on the phases, so more roads change no ratio)."""
     scenario = RandomScenario(controllers=select_controllers("all"), sprung_masses_kg=MASSES_KG,
-                              delays_s=(0.0, 0.01, 0.025, 0.05), n_roads=4, seed=3,
+                              delays_s=(0.0, 0.01, 0.025, 0.05), n_roads=2, seed=3,
                               psd_delays_s=(0.01,))
     return run_random(scenario)
 
