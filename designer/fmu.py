@@ -561,13 +561,23 @@ _API = {
 }
 
 
+# What a controller's name may keep in the C source's opening comment: anything else (a
+# backslash splices lines before comments end, '*/' ends the comment, '??/' is a trigraph,
+# control characters and newlines) becomes '_', so a name never reaches the compiler as code.
+_COMMENT_UNSAFE = re.compile(r"[^A-Za-z0-9 ._+:-]")
+
+
+def _comment_text(name: str) -> str:
+    return _COMMENT_UNSAFE.sub("_", name)
+
+
 def c_source(law: DiscreteLaw, ident: str, guid: str, *, fmi_version: int = 2) -> str:
     """The FMU's C source (one file): the controller and the FMI 2.0 or 3.0 API."""
     arrays = "\n".join(_c_array(f"{k}{i + 1}", getattr(law, k)[i])
                        for i in range(2) for k in "ABCD")
     masses = law.vertex_sprung_mass_kg or (1.0, 2.0)
     period = law.period_s or 0.0
-    fill = {"NAME": law.name.replace("*/", "* /"), "TOOL": _GENERATION_TOOL,
+    fill = {"NAME": _comment_text(law.name), "TOOL": _GENERATION_TOOL,
             "PERIOD_TEXT": f"{period!r} s" if period else "any length",
             "N": str(law.order), "P": str(law.inputs),
             "SCHEDULED": "1" if law.vertex_sprung_mass_kg else "0", "PERIOD": repr(period),
