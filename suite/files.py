@@ -53,6 +53,7 @@ from suite.signals import deferred_sigint
 # ~10 kB); anything above this is not one of them.
 _MAX_INPUT_BYTES = 1 << 20
 _UNBOUNDED = "inf"
+_LOCK_MAX_BYTES = 32  # a lock holds one process id and a newline
 
 # -- JSON ----------------------------------------------------------------------------------
 
@@ -469,6 +470,11 @@ def _lock(option: str, given: Path, target: Path) -> tuple[int, Path, list[Path]
                 os.close(fd)
                 continue
             if (now.st_dev, now.st_ino) == (held.st_dev, held.st_ino):
+                if not _is_lock_file(fd, now):
+                    os.close(fd)
+                    raise InputError(f"{option} {str(given)!r}: {str(lock)!r}, where its lock "
+                                     f"goes, is a file of something else (not empty, not one "
+                                     f"process id, or linked elsewhere); move it away")
                 os.ftruncate(fd, 0)
                 os.write(fd, f"{os.getpid()}\n".encode())
                 return fd, lock, created
@@ -479,6 +485,14 @@ def _lock(option: str, given: Path, target: Path) -> tuple[int, Path, list[Path]
                 folder.rmdir()
         raise InputError(f"{option} {str(given)!r}: cannot create its lock {str(lock)!r} "
                          f"({exc.strerror or exc})") from None
+
+
+def _is_lock_file(fd: int, st: os.stat_result) -> bool:
+    """Only what a lock holds (nothing, or one run's process id) on its only link is taken as a
+    lock; anything else at that path is a user's file, never truncated nor removed."""
+    if st.st_nlink != 1 or st.st_size > _LOCK_MAX_BYTES:
+        return False
+    return re.fullmatch(rb"(\d+\n?)?", os.pread(fd, _LOCK_MAX_BYTES + 1, 0)) is not None
 
 
 def _release(target: Path) -> None:
