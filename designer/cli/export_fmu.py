@@ -50,7 +50,12 @@ def run(args: argparse.Namespace) -> int:
         value = getattr(args, option[2:].replace("-", "_"))
         if value is not None:
             cli.positive(option, value)
-    from designer.controllers import load_controller
+    from designer.controllers import MAX_CONTROL_PERIOD_S, load_controller
+
+    if args.control_period_s is not None and args.control_period_s > MAX_CONTROL_PERIOD_S:
+        raise InputError(f"--control-period-s must be at most {MAX_CONTROL_PERIOD_S:g} s (the "
+                         f"cap of a controller file's control period), got "
+                         f"{args.control_period_s!r}")
     from designer.fmu import export_fmu
 
     spec = load_controller(args.gains)
