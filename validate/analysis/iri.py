@@ -198,6 +198,8 @@ def _sayers_stroke(p: _Profile) -> np.ndarray:
 
 def _accumulate(stroke: np.ndarray, p: _Profile, m: int) -> IriResult:
     n_seg = stroke.size // m
+    if not n_seg:  # m may be beyond what numpy can shape or count: no whole segment
+        return IriResult(float(stroke.mean() * M_PER_KM), np.empty(0), np.empty(0))
     per_segment = stroke[:n_seg * m].reshape(n_seg, m).mean(axis=1) * M_PER_KM
     starts = p.start_m + np.arange(n_seg) * m * p.dx_m
     return IriResult(float(stroke.mean() * M_PER_KM), starts, per_segment)
