@@ -38,19 +38,22 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="the published gains to measure (default state; all: state and "
                         "output); --gains adds files")
     options.add_gains_argument(p)
-    p.add_argument("--mass", type=float, default=None, metavar="KG",
+    p.add_argument("--mass", type=cli.number, default=None, metavar="KG",
                    help="sprung mass (default the lightest of the vehicle's range, where the "
                         "H-inf norm is largest)")
-    p.add_argument("--delay-ms", type=float, default=None, metavar="MS",
+    p.add_argument("--allow-mass-outside-range", action="store_true",
+                   help="run a mass outside the design range (the gains are extrapolated and "
+                        "no guarantee holds there)")
+    p.add_argument("--delay-ms", type=cli.number, default=None, metavar="MS",
                    help="constant actuator delay (default the vehicle's delay bound)")
     p.add_argument("--frequencies", default=None, metavar="LO:HI:N|F1,F2,...",
                    help=f"N log-spaced frequencies from LO to HI Hz, or a list [Hz] (default "
                         f"{DEFAULT_LOW_HZ:g}:{DEFAULT_HIGH_HZ:g}:{DEFAULT_N_FREQUENCIES}); each "
                         f"is run at the nearest whole number of steps per period")
-    p.add_argument("--amplitude-m-per-s", type=float, default=DEFAULT_AMPLITUDE_M_PER_S,
+    p.add_argument("--amplitude-m-per-s", type=cli.number, default=DEFAULT_AMPLITUDE_M_PER_S,
                    metavar="W", help=f"road-velocity amplitude (default "
                                      f"{DEFAULT_AMPLITUDE_M_PER_S:g} m/s)")
-    p.add_argument("--timestep-s", type=float, default=DEFAULT_TIMESTEP_S, metavar="DT",
+    p.add_argument("--timestep-s", type=cli.number, default=DEFAULT_TIMESTEP_S, metavar="DT",
                    help=f"time step; every frequency also runs at DT/2 for the continuous-time "
                         f"limit (default {DEFAULT_TIMESTEP_S:g} s)")
     whole = p.add_argument_group("a whole car (--vehicle paper-half-car, paper-full-car, ...)")
@@ -98,6 +101,7 @@ def run(args: argparse.Namespace) -> int:
     """Check every input and the folder, measure, swap the folder in, print the findings."""
     from validate.cli.whole_car import whole_car_from_args
     from validate.errors import ScenarioError
+    from validate.scenarios import inputs
     from validate.scenarios.frf import FrfSweep, check_amplitude, run_frf
 
     whole = whole_car_from_args(args)
@@ -114,9 +118,9 @@ def run(args: argparse.Namespace) -> int:
     if not swept:
         raise InputError(f"validate frf has no controller on vehicle {vehicle.name!r}: give "
                          f"--gains FILE, or --allow-foreign-gains for the paper's gains")
-    mass = min(vehicle.table_masses_kg) if args.mass is None else args.mass
-    if not (math.isfinite(mass) and mass > 0):
-        raise InputError(f"--mass must be finite and > 0 kg, got {args.mass!r}")
+    mass = (min(vehicle.table_masses_kg) if args.mass is None else
+            inputs.sprung_mass(vehicle, options.names(), "mass_kg", args.mass,
+                               allow=args.allow_mass_outside_range, warn=options.warn))
     delay_s = vehicle.delay_bound_s if args.delay_ms is None else args.delay_ms * 1e-3
     if not (math.isfinite(delay_s) and delay_s >= 0):
         raise InputError(f"--delay-ms must be finite and >= 0, got {args.delay_ms!r}")
