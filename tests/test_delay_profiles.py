@@ -95,7 +95,9 @@ def test_constant_profile_is_todays_loop_bit_for_bit_batched(setup):
 
 def test_constant_profile_in_the_scenarios_changes_no_number():
     controllers = select_controllers("all")
-    common = dict(controllers=controllers, sprung_masses_kg=(320.0,), delays_s=(0.02,), n_roads=1)
+    # (2 ms steps: bit equality holds at any step; 20 ms is 10 of them)
+    common = dict(controllers=controllers, sprung_masses_kg=(320.0,), delays_s=(0.02,), n_roads=1,
+                  timestep_s=2e-3)
     plain = run_random(RandomScenario(**common))
     profiled = run_random(RandomScenario(**common,
                                          extensions=LoopExtensions(delay_profile=DelayProfile.constant(0.02))))
