@@ -462,7 +462,8 @@ def test_an_interrupted_envelope_leaves_the_earlier_folder_as_it_was(tmp_path):
     out = tmp_path / "env"
     with files.staged_folder(out, command="validate envelope") as folder:  # an earlier run's
         (folder / "envelope.md").write_text("earlier")
-    proc = subprocess.Popen([str(BIN / "validate"), "envelope", "--reduced", "--out", str(out)],
+    # --smoke: its first task is the smallest, and more than one are left after it
+    proc = subprocess.Popen([str(BIN / "validate"), "envelope", "--smoke", "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = proc.stderr.readline()
     assert "envelope" in line, line
