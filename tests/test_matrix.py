@@ -235,6 +235,10 @@ REPORT_IN_DEFAULT_SET = {("paper", "pair"), ("file", "static"), ("preset", "pyth
                          ("preset", "lti"), ("file", "passive")}
 SUBSET_IN_DEFAULT_SET = {"compare": COMPARE_IN_DEFAULT_SET, "envelope": ENVELOPE_IN_DEFAULT_SET,
                          "report": REPORT_IN_DEFAULT_SET}
+# random on the whole cars (3-10 s of CPU a cell): each car and each controller set once in
+# the default set (the quarter cars' random cells, 1-2 s each, all run there).
+WHOLE_RANDOM_IN_DEFAULT_SET = {("half", "static"), ("half", "pair"), ("half", "published"),
+                               ("full", "passive"), ("full", "lti"), ("full", "python")}
 
 
 def is_slow(command, key, cset):
@@ -243,12 +247,15 @@ def is_slow(command, key, cset):
     tests/test_sweeps_off_paper.py (the user's controllers on a vehicle that is not the
     paper's) and tests/test_beyond_the_loop_cli.py (the paper's sweep and its numbers).
     compare, envelope and report (at --smoke) run each car and each kind of controller once
-    (SUBSET_IN_DEFAULT_SET), the rest with `-m slow`. certify on a whole car solves one LMI per
+    (SUBSET_IN_DEFAULT_SET), random on the whole cars likewise (WHOLE_RANDOM_IN_DEFAULT_SET),
+    the rest with `-m slow`. certify on a whole car solves one LMI per
     load case (about 16 s of CPU a half-car cell, 100 s a full-car one): the half car's
     published gains run in the default set, the other whole-car cells that solve with `-m slow`
     (the refusals of the pair, the lti and the Python controller run in the default set)."""
     if command == "certify" and CARS[key].whole:
         return cset in ("passive", "static", "published") and (key, cset) != ("half", "published")
+    if command == "random" and CARS[key].whole:
+        return (key, cset) not in WHOLE_RANDOM_IN_DEFAULT_SET
     if (command, key, cset) == ("certify", "paper", "passive"):
         return True  # certify's default is --paper state: the same solve as paper-published
     if command in SUBSET_IN_DEFAULT_SET and not CARS[key].whole:
@@ -305,8 +312,14 @@ def test_cell(files, tmp_path, capsys, command, key, cset):
 
 # -- designer design --method fast, a tiny budget, on every car ---------------------------------
 
-@pytest.mark.parametrize("key", list(CARS))
-@pytest.mark.parametrize("feedback", ["state", "output"])
+# Output feedback's design on the other quarter cars with `-m slow` (~5 s of CPU each): state
+# feedback designs on every car in the default set, output feedback on the paper's.
+DESIGN_SLOW = {("output", "preset"), ("output", "file")}
+
+
+@pytest.mark.parametrize("feedback, key", [
+    pytest.param(f, k, id=f"{f}-{k}", marks=[pytest.mark.slow] if (f, k) in DESIGN_SLOW else [])
+    for f in ("state", "output") for k in CARS])
 def test_design_cell(files, tmp_path, capsys, key, feedback):
     """design makes a controller rather than taking one: its cells are car x feedback. Exit 1
     (not certified within the tiny budget) is its verdict, with the best gains written."""
