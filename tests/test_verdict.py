@@ -259,7 +259,8 @@ def test_verdict_words_and_strict_exit():
 @pytest.mark.slow
 def test_report_and_envelope_verdicts_of_smoke_runs():
     """What `validate report` and `validate envelope` end with (validate.present.verdict):
-    every bump and road of a controller merged, its certificate; the envelope's guarantee."""
+    every bump and road of a controller merged. A smoke run solves no LMI, so its verdict
+    claims no certificate (a reduced run's certificates: test_report, test_envelope)."""
     from designer.gains import paper_gains
     from designer.vehicles import PAPER_VEHICLE
     from validate.present.verdict import verdicts
@@ -271,11 +272,11 @@ def test_report_and_envelope_verdicts_of_smoke_runs():
     found = verdicts(envelope.run_envelope(chosen, gamma2=20.0, delay_s=0.0, force_limit_n=1000.0,
                                            reduced=True, smoke=True, vehicle=PAPER_VEHICLE))
     assert verdict_line(found, width=1000) == ("verdict: passive held (finite); state held "
-                                               "(limits, finite, certified)")
+                                               "(limits, finite)")
     report = build_report(ReportConfig(chosen=chosen, reduced=True, smoke=True,
                                        vehicle=PAPER_VEHICLE, seed=0, random_timestep_s=1e-3))
     state = next(v for v in verdicts(report) if v.controller == "state")
-    assert state.certified and state.stable and state.agreement < AGREEMENT_TOLERANCE
+    assert not state.certified and state.stable and state.agreement < AGREEMENT_TOLERANCE
     worst = max(o.comparison.mujoco.tyre_load_ratio for b in report.bumps.values()
                 for o in b.outcomes if o.controller.name == "state")
     assert state.limits["tyre load"] >= worst  # the bumps' worst is in it, and the roads'
