@@ -519,8 +519,8 @@ def design(case: DesignCase, *, method: str = "fast",
     gains = Gains(C=np.array(case.C), K=K, vertex_sprung_mass_kg=case.vertex_sprung_mass_kg,
                   name=name, feedback=case.feedback, extra=extra)
     progress.summary(
-        f"{method}: {'certified' if is_feasible else 'NOT certified'} gamma1 {gamma1:.4f} "
-        f"(published {'n/a' if reference is None else f'{reference:.4f}'}) at gamma2 "
+        f"{method}: {'certified' if is_feasible else 'NOT certified'} gamma1 {gamma1:.4f}"
+        f"{'' if reference is None else f' (published {reference:.4f})'} at gamma2 "
         f"{case.gamma2:g}; {evaluator.evaluations} evaluations in {wall_time_s:.1f} s; "
         f"stopped by {extra['stopped_by']}")
     return DesignResult(gains=gains, is_feasible=is_feasible, gamma1=gamma1,
