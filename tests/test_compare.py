@@ -100,7 +100,7 @@ def test_compare_prints_a_leaderboard_that_fits_a_terminal(compared):
     (["--masses", "500"], "--masses 500 kg is outside the design range 256-384 kg"),
     (["--masses", "256,abc"], "--masses: not a number: 'abc'"),
     (["--masses", "256,256"], "--masses: '256,256' repeats a value"),
-    (["--delays-ms", "0.5"], "--delay-ms 0.5 is not a whole number of time steps"),
+    (["--delays-ms", "0.5"], "--delays-ms 0.5 is not a whole number of time steps"),
     (["--delays-ms", "-10"], "must be finite and >= 0"),
     (["--controllers", "lqr,no-such"], "'no-such' is neither a built-in"),
     (["--controllers", "lqr,lqr"], "names one twice"),

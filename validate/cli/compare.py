@@ -129,8 +129,8 @@ def config_from_args(args: argparse.Namespace, *, progress=None):
             if d * 1e-3 > MAX_DELAY_S:
                 raise InputError(f"--delays-ms {d:g} is over the cap of {MAX_DELAY_S * 1e3:g} ms "
                                  f"(the largest delay the suite simulates)")
-        delays = tuple(options.delay_from_args(d, max(BUMP_TIMESTEP_S, RANDOM_TIMESTEP_S))
-                       for d in delays_ms)
+        delays = tuple(options.delay_from_args(d, max(BUMP_TIMESTEP_S, RANDOM_TIMESTEP_S),
+                                               "--delays-ms") for d in delays_ms)
         check_delays_within_bound(f"--delays-ms {args.delays_ms!r}", delays, vehicle)
     n_roads = DEFAULT_N_ROADS if args.tests is None else cli.count("--tests", args.tests,
                                                                     maximum=MAX_TESTS)

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from designer.controllers import exact_grid_of
+from designer.controllers import as_run_on, exact_grid_of
 from designer.errors import CertificateError
 from designer.exact import ExactGrid
 from designer.gains import Gains, paper_gains
@@ -400,8 +400,9 @@ def _certificate(gains: Gains, vehicle: Vehicle, gamma2: float) -> tuple[float, 
 
     g2 = float(gains.extra.get("gamma2") or gamma2)
     try:
-        cert = certify(gains, gamma2=g2, delay_bound_s=vehicle.delay_bound_s, car=vehicle.car,
-                       exact_check=False)
+        # foreign gains as they run on the vehicle: certified over its masses, not their own
+        cert = certify(as_run_on(gains, vehicle), gamma2=g2, delay_bound_s=vehicle.delay_bound_s,
+                       car=vehicle.car, exact_check=False)
     except CertificateError as exc:  # pragma: no cover - the certificate contradicting itself
         return math.inf, f"certificate failed: {exc}"
     if cert.is_feasible:

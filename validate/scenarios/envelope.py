@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from designer.controllers import delayed_loop
+from designer.controllers import as_run_on, delayed_loop
 from designer.exact import delay_margin_s
 from designer.parameters import PAPER_CAR, PAPER_TABLE_MASSES_KG, QuarterCar
 from designer.vehicles import PAPER_VEHICLE, ScenarioDefaults, Vehicle
@@ -494,8 +494,8 @@ def run_envelope(controllers: Sequence[Controller], *, gamma2: float, delay_s: f
     # A smoke-size run solves no LMI (None: no certificate; `designer certify` gives it).
     with_gains = [c for c in controllers if c.gains is not None and not smoke]
     verdicts = run_tasks(runner, _certified, [dict(
-        gains=c.gains, gamma2=gamma2, car=car, delay_bound_s=vehicle.delay_bound_s)
-        for c in with_gains], progress=progress, what="certificates")
+        gains=as_run_on(c.gains, vehicle), gamma2=gamma2, car=car,
+        delay_bound_s=vehicle.delay_bound_s) for c in with_gains], progress=progress, what="certificates")
     certified = {c.name: None for c in controllers} | {
         c.name: v for c, v in zip(with_gains, verdicts, strict=True)}
     mass_rows = _concat(run_tasks(runner, mass_estimate_map, [dict(

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from designer.controllers import as_run_on
 from designer.errors import CertificateError
 from designer.gains import Gains
 from designer.parameters import DEFAULT_GAMMA2, QuarterCar
@@ -219,7 +220,8 @@ def build_report(config: ReportConfig, *, runner: TaskRunner | None = None,
         summaries = [SMOKE_CERTIFICATE] * len(with_gains)
     else:
         summaries = run_tasks(runner, certificate_summary, [dict(
-            gains=c.gains, car=config.vehicle.car, delay_bound_s=config.vehicle.delay_bound_s)
+            gains=as_run_on(c.gains, config.vehicle), car=config.vehicle.car,
+            delay_bound_s=config.vehicle.delay_bound_s)
             for c in with_gains], progress=progress, what="certificates")
     certificates = {c.gains_name: cert for c, cert in zip(with_gains, summaries, strict=True)}
     timings["certificates"] = time.perf_counter() - t0
