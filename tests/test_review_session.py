@@ -208,3 +208,17 @@ def test_export_fmu_names_a_control_period_beyond_the_cap(tmp_path, capsys):
                        capsys)
     assert code == 2 and "--control-period-s" in err, err
     assert not (tmp_path / "c.fmu").exists()
+
+
+def test_markdown_documents_escape_the_terminals_control_characters(tmp_path):
+    """A controller's name from a file (ESC, a bidi override U+202E) went raw into report.md,
+    compare.md, envelope.md and jitter.md, where the terminal escapes it: every document of
+    validate/present/folders.py is written through one writer that escapes them."""
+    import inspect
+
+    from validate.present import folders
+
+    path = folders._write_markdown(tmp_path / "x.md", "# evil\x1b[31m\u202eright\n| a |\ttab\n")
+    assert path.read_text() == "# evil\\x1b[31m\\u202eright\n| a |\ttab\n"
+    source = inspect.getsource(folders)
+    assert source.count('.md", ') == source.count('_write_markdown(out_dir / "') == 4

@@ -9,7 +9,7 @@ import os
 from collections.abc import Iterator
 from pathlib import Path
 
-from suite import files
+from suite import cli, files
 from validate.present import figures as F
 from validate.present.json_doc import compare_json, envelope_json, jitter_json, report_json
 from validate.present.markdown import (
@@ -21,6 +21,13 @@ from validate.present.markdown import (
 from validate.scenarios.compare import CompareResult
 from validate.scenarios.envelope import EnvelopeResult
 from validate.scenarios.report import ReportResult
+
+
+def _write_markdown(path: Path, text: str) -> Path:
+    """A Markdown document with the terminal's control characters escaped, as on the terminal
+    (suite.cli.printable): a name from a file may hold ESC or a bidi override (U+202E), which
+    would reorder or hide what a viewer of the document shows."""
+    return files.write_text(path, cli.printable(text))
 
 
 def report_figures(result: ReportResult) -> Iterator[tuple[str, str, F.Figure]]:
@@ -69,7 +76,7 @@ def write_report(result: ReportResult, out_dir: str | os.PathLike, *, versions: 
     (a folder being built, `suite.files.staged_folder`); returns every path."""
     out_dir = Path(out_dir)
     figures = write_figures(result, out_dir) if result.config.figures else []
-    md = files.write_text(out_dir / "report.md", report_markdown(
+    md = _write_markdown(out_dir / "report.md", report_markdown(
         result, figures=figures, out_dir=out_dir, versions=versions, command=command,
         wall_time_s=wall_time_s))
     js = files.write_json(out_dir / "report.json", report_json(result))
@@ -91,7 +98,7 @@ def write_envelope(result: EnvelopeResult, out_dir: str | os.PathLike) -> list[P
                                                      result.margins,
                                                      delay_bound_s=result.delay_bound_s,
                                                      bump=result.bump), out_dir, "robustness")
-    written.append(files.write_text(out_dir / "envelope.md", envelope_document(result)))
+    written.append(_write_markdown(out_dir / "envelope.md", envelope_document(result)))
     written.append(files.write_json(out_dir / "envelope.json", envelope_json(result)))
     return written
 
@@ -101,7 +108,7 @@ def write_compare(result: CompareResult, out_dir: str | os.PathLike, *, versions
     """compare.png/.pdf, compare.md and compare.json under out_dir (a folder being built)."""
     out_dir = Path(out_dir)
     written = F.save_figure(F.compare_figure(result), out_dir, "compare")
-    written.append(files.write_text(out_dir / "compare.md", compare_markdown(
+    written.append(_write_markdown(out_dir / "compare.md", compare_markdown(
         result, figure="compare.png", versions=versions, command=command,
         wall_time_s=wall_time_s)))
     written.append(files.write_json(out_dir / "compare.json", compare_json(result)))
@@ -115,7 +122,7 @@ def write_jitter(result, out_dir: str | os.PathLike, *, vehicle_name: str,
     out_dir = Path(out_dir)
     smoke = result.sweep.smoke
     written = [] if smoke else F.save_figure(F.jitter_figure(result), out_dir, "jitter")
-    written.append(files.write_text(out_dir / "jitter.md", jitter_markdown(
+    written.append(_write_markdown(out_dir / "jitter.md", jitter_markdown(
         result, vehicle_name=vehicle_name, figure=None if smoke else "jitter.png", note=note)))
     written.append(files.write_json(out_dir / "jitter.json", jitter_json(
         result, vehicle_name=vehicle_name, note=note)))
