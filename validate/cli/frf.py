@@ -100,9 +100,8 @@ def frequencies_from_text(text: str | None) -> tuple[float, ...]:
 def run(args: argparse.Namespace) -> int:
     """Check every input and the folder, measure, swap the folder in, print the findings."""
     from validate.cli.whole_car import whole_car_from_args
-    from validate.errors import ScenarioError
     from validate.scenarios import inputs
-    from validate.scenarios.frf import FrfSweep, check_amplitude, run_frf
+    from validate.scenarios.frf import FrfSweep, run_frf
 
     whole = whole_car_from_args(args)
     if whole is not None:
@@ -113,46 +112,29 @@ def run(args: argparse.Namespace) -> int:
                              f"paper-full-car, ...); a quarter car has one wheel")
     vehicle = options.vehicle_from_args(args)
     frequencies = frequencies_from_text(args.frequencies)
-    selection = args.controller or "state"
-    swept = tuple(c for c in options.controllers_from_args(args, selection) if not c.is_passive)
-    if not swept:
-        raise InputError(f"validate frf has no controller on vehicle {vehicle.name!r}: give "
-                         f"--gains FILE, or --allow-foreign-gains for the paper's gains")
-    mass = (min(vehicle.table_masses_kg) if args.mass is None else
-            inputs.sprung_mass(vehicle, options.names(), "mass_kg", args.mass,
-                               allow=args.allow_mass_outside_range, warn=options.warn))
-    delay_s = vehicle.delay_bound_s if args.delay_ms is None else args.delay_ms * 1e-3
-    if not (math.isfinite(delay_s) and delay_s >= 0):
-        raise InputError(f"--delay-ms must be finite and >= 0, got {args.delay_ms!r}")
-    check_amplitude("--amplitude-m-per-s", args.amplitude_m_per_s)
-    try:
-        sweep = FrfSweep(swept, vehicle.car, float(mass), float(delay_s),
-                         frequencies_hz=frequencies, amplitude_m_per_s=args.amplitude_m_per_s,
-                         timestep_s=args.timestep_s)
-    except (ScenarioError, ValueError) as exc:
-        raise InputError(str(exc).splitlines()[0]) from None
-    files.check_output_folder("--out", args.out, command="validate frf",
-                              inputs=options.input_files(args))
+    chosen = options.controllers_from_args(args, args.controller or "state")
 
-    from validate.present import figures as F
+    def sweep_of(swept, delay_s: float) -> FrfSweep:
+        mass = (min(vehicle.table_masses_kg) if args.mass is None else
+                inputs.sprung_mass(vehicle, options.names(), "mass_kg", args.mass,
+                                   allow=args.allow_mass_outside_range, warn=options.warn))
+        return FrfSweep(swept, vehicle.car, float(mass), delay_s, frequencies_hz=frequencies,
+                        amplitude_m_per_s=args.amplitude_m_per_s, timestep_s=args.timestep_s)
+
+    sweep = _checked_sweep(args, chosen, vehicle.name, vehicle.delay_bound_s, sweep_of)
+
     from validate.present.figures_frf import frf_figure
 
     result = run_frf(sweep)
-    with files.staged_folder(args.out, command="validate frf") as folder:
-        written = F.save_figure(frf_figure(result, vehicle_name=vehicle.name), folder, "frf")
-        written.append(files.write_json(folder / "frf.json",
-                                        {"vehicle": vehicle.name, **result.to_json_dict()}))
-    cli.echo(summary(result, vehicle_name=vehicle.name))
-    cli.echo(f"written {len(written)} files: {', '.join(str(args.out / p.name) for p in written)}")
-    return EXIT_OK
+    return _write_and_print(args, result, frf_figure(result, vehicle_name=vehicle.name),
+                            vehicle.name, summary(result, vehicle_name=vehicle.name))
 
 
 def run_whole_car(args: argparse.Namespace, car) -> int:
     """`validate frf` on a whole car: check every input and the folder, measure every corner
     on both models, swap the folder in, print the findings."""
     import validate.cli.whole_car as whole_car
-    from validate.errors import ScenarioError
-    from validate.scenarios.frf import WholeCarFrfSweep, check_amplitude, run_whole_car_frf
+    from validate.scenarios.frf import WholeCarFrfSweep, run_whole_car_frf
 
     if args.mass is not None:
         raise InputError(f"--mass {args.mass:g}: a whole car's load case sets every corner's "
@@ -160,35 +142,61 @@ def run_whole_car(args: argparse.Namespace, car) -> int:
     load_case = car.load_case(args.load_case)
     frequencies = frequencies_from_text(args.frequencies)
     args.controller = args.controller or "state"  # frf's default, not the bump's "all"
-    swept = tuple(c for c in whole_car.controllers_from_args(args, car) if not c.is_passive)
+    chosen = whole_car.controllers_from_args(args, car)
+
+    def sweep_of(swept, delay_s: float) -> WholeCarFrfSweep:
+        return WholeCarFrfSweep(swept, car, load_case, delay_s, post=args.post or "heave",
+                                frequencies_hz=frequencies,
+                                amplitude_m_per_s=args.amplitude_m_per_s,
+                                timestep_s=args.timestep_s)
+
+    sweep = _checked_sweep(args, chosen, car.name, car.design.delay_bound_s, sweep_of)
+    for line in filter(None, (s.warning() for s in sweep.schedule)):
+        options.warn(line)
+
+    from validate.present.figures_frf import whole_car_frf_figure
+
+    result = run_whole_car_frf(sweep)
+    return _write_and_print(args, result, whole_car_frf_figure(result), car.name,
+                            whole_car_summary(result))
+
+
+def _checked_sweep(args: argparse.Namespace, chosen, vehicle_name: str, delay_bound_s: float,
+                   sweep_of):
+    """What a quarter and a whole car check before any work, in this order: an active
+    controller among `chosen`, --delay-ms (default the vehicle's bound), the amplitude, the
+    sweep `sweep_of(active controllers, delay [s])` (its refusals as one-line InputErrors)
+    and the output folder."""
+    from validate.errors import ScenarioError
+    from validate.scenarios.frf import check_amplitude
+
+    swept = tuple(c for c in chosen if not c.is_passive)
     if not swept:
-        raise InputError(f"validate frf has no controller on vehicle {car.name!r}: give "
+        raise InputError(f"validate frf has no controller on vehicle {vehicle_name!r}: give "
                          f"--gains FILE, or --allow-foreign-gains for the paper's gains")
-    delay_s = car.design.delay_bound_s if args.delay_ms is None else args.delay_ms * 1e-3
+    delay_s = delay_bound_s if args.delay_ms is None else args.delay_ms * 1e-3
     if not (math.isfinite(delay_s) and delay_s >= 0):
         raise InputError(f"--delay-ms must be finite and >= 0, got {args.delay_ms!r}")
     check_amplitude("--amplitude-m-per-s", args.amplitude_m_per_s)
     try:
-        sweep = WholeCarFrfSweep(swept, car, load_case, float(delay_s), post=args.post or "heave",
-                                 frequencies_hz=frequencies,
-                                 amplitude_m_per_s=args.amplitude_m_per_s,
-                                 timestep_s=args.timestep_s)
+        sweep = sweep_of(swept, float(delay_s))
     except (ScenarioError, ValueError) as exc:
         raise InputError(str(exc).splitlines()[0]) from None
     files.check_output_folder("--out", args.out, command="validate frf",
                               inputs=options.input_files(args))
-    for line in filter(None, (s.warning() for s in sweep.schedule)):
-        cli.warn(f"validate: warning: {line}")
+    return sweep
 
+
+def _write_and_print(args: argparse.Namespace, result, figure, vehicle_name: str,
+                     summary_text: str) -> int:
+    """frf.png/.pdf and frf.json swapped in as --out, then the findings and the files."""
     from validate.present import figures as F
-    from validate.present.figures_frf import whole_car_frf_figure
 
-    result = run_whole_car_frf(sweep)
     with files.staged_folder(args.out, command="validate frf") as folder:
-        written = F.save_figure(whole_car_frf_figure(result), folder, "frf")
+        written = F.save_figure(figure, folder, "frf")
         written.append(files.write_json(folder / "frf.json",
-                                        {"vehicle": car.name, **result.to_json_dict()}))
-    cli.echo(whole_car_summary(result))
+                                        {"vehicle": vehicle_name, **result.to_json_dict()}))
+    cli.echo(summary_text)
     cli.echo(f"written {len(written)} files: {', '.join(str(args.out / p.name) for p in written)}")
     return EXIT_OK
 
