@@ -410,7 +410,6 @@ def run_frf(sweep: FrfSweep, *, replay: bool = True) -> FrfResult:
     return FrfResult(sweep, tuple(out), tuple(replays))
 
 
-
 # -- the whole car ----------------------------------------------------------------------------
 
 # Four-post patterns: each wheel's sign of the one road velocity, by the wheel's axle and side
@@ -537,7 +536,7 @@ def measure_whole_car(sweep: WholeCarFrfSweep, controller: Controller, settle_s:
     from validate.sim.two_track import SampledTwoTrack
     from validate.sim.whole_car import corner_law, linear_model, rollout_linear, rollout_mujoco
 
-    car, load_case, weights = sweep.car, sweep.load_case, sweep.weights
+    car, load_case, weights, schedule = sweep.car, sweep.load_case, sweep.weights, sweep.schedule
     n_c = len(sweep.corners)
     periods = [period_steps(f, sweep.timestep_s) for f in sweep.frequencies_hz]
     run_hz = tuple(1.0 / (p * sweep.timestep_s) for p in periods)
@@ -547,6 +546,7 @@ def measure_whole_car(sweep: WholeCarFrfSweep, controller: Controller, settle_s:
         dt = sweep.timestep_s / scale
         d = delay_steps(sweep.delay_s, dt)
         models = {"linear": twin, "mujoco": build_model(car, load_case, timestep_s=dt)}
+        law = corner_law(controller, schedule, timestep_s=dt)  # each rollout resets it
         raw[scale] = {m: {o: np.empty((n_c, len(run_hz))) for o in OUTPUTS} for m in MODELS}
         for i, (f, p) in enumerate(zip(run_hz, periods, strict=True)):
             start, steps = _windows(p * scale, dt, settle_s)
@@ -560,7 +560,6 @@ def measure_whole_car(sweep: WholeCarFrfSweep, controller: Controller, settle_s:
             e = np.exp(-2j * np.pi * f * road.time_s[window])
             w = np.sum(road.velocity_m_per_s[window] * e)
             for m in MODELS:
-                law = corner_law(controller, sweep.schedule, timestep_s=dt)
                 rollout = rollout_linear if m == "linear" else rollout_mujoco
                 try:
                     t = rollout(models[m], law, posts, delay_steps=d, controller=controller.name)
