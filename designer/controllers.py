@@ -806,10 +806,11 @@ def _same_file(a: str | os.PathLike, b: str | os.PathLike) -> bool:
         return False
 
 
-Controller = Gains | LTIController | PythonController
+# What a controller file or object describes. A run names each one: validate.sim.controllers.Controller.
+ControllerSpec = Gains | LTIController | PythonController
 
 
-def controller_from_dict(data: Any, *, source: str, default_name: str) -> Controller:
+def controller_from_dict(data: Any, *, source: str, default_name: str) -> ControllerSpec:
     """A controller of any kind from a parsed file; GainsFileError naming `source` and the
     field for anything wrong."""
     if not isinstance(data, dict):
@@ -860,7 +861,7 @@ def controller_from_dict(data: Any, *, source: str, default_name: str) -> Contro
                              ) from None
 
 
-def controller_note(spec: Controller, vehicle: Any, *, allow_foreign: bool,
+def controller_note(spec: ControllerSpec, vehicle: Any, *, allow_foreign: bool,
                     source: str, allow_flag: str = "--allow-foreign-gains") -> str | None:
     """Whether a controller may run on `vehicle` and the note every table must then carry
     (designer.gains.vehicle_note), with scheduled vertices that must span the vehicle's
@@ -895,7 +896,7 @@ def as_run_on(gains: Gains, vehicle: Any) -> Gains:
 
 
 def load_controller(path: str | os.PathLike, *, fmus: Sequence[str | os.PathLike] = ()
-                    ) -> Controller:
+                    ) -> ControllerSpec:
     """Read and check a controller file of any kind (size cap, UTF-8, strict JSON, fields).
     A file of kind "fmu" becomes an FMUController only if the FMU it maps ("fmu", relative to
     the file's folder) is one of `fmus`, the FMUs the user named (compared as files: a hard
@@ -925,7 +926,7 @@ def load_controller(path: str | os.PathLike, *, fmus: Sequence[str | os.PathLike
     return controller_from_dict(data, source=source, default_name=Path(path).stem)
 
 
-def save_controller(controller: Controller, path: str | os.PathLike) -> None:
+def save_controller(controller: ControllerSpec, path: str | os.PathLike) -> None:
     """Write a controller file of any kind atomically."""
     files.write_json(path, controller)
 
@@ -967,7 +968,7 @@ class DelayedLoop:
     D: np.ndarray
 
 
-def delayed_loop(spec: Controller | None, car: Any, sprung_mass_kg: float) -> DelayedLoop | None:
+def delayed_loop(spec: ControllerSpec | None, car: Any, sprung_mass_kg: float) -> DelayedLoop | None:
     """The delayed closed loop of `car` (its sprung mass is the plant's) with a static or a
     continuous linear controller scheduled on `sprung_mass_kg`; None where exact
     continuous-time analysis does not apply (a discrete or Python controller). The passive
@@ -989,7 +990,7 @@ def delayed_loop(spec: Controller | None, car: Any, sprung_mass_kg: float) -> De
     return DelayedLoop(A0, A_d, B, C, C_d, D)
 
 
-def exact_grid_of(spec: Controller, car: Any, mass_range: Any, delay_bound_s: float):
+def exact_grid_of(spec: ControllerSpec, car: Any, mass_range: Any, delay_bound_s: float):
     """designer.exact's grid (masses across the range x delays in [0, tau_bar]) for any
     controller with a continuous-time loop; None for a discrete or Python controller."""
     from designer.exact import default_grid, loop_grid

@@ -11,8 +11,8 @@ from designer.lmi import certify
 from designer.parameters import DEFAULT_GAMMA2, PAPER_CAR
 from mjcf.quarter_car import Effects, build_model
 from suite.errors import EXIT_BAD_INPUT, EXIT_OK
-from validate.analysis.compare import metrics
 from validate.analysis.events import find_events
+from validate.analysis.metrics import metrics
 from validate.cli import main
 from validate.scenarios.bump import SETTLE_AFTER_BUMP_S
 from validate.scenarios.envelope import (

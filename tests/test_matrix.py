@@ -304,10 +304,10 @@ def test_cell(files, tmp_path, capsys, command, key, cset):
     if command in ("report", "envelope"):  # a smoke-size run says so
         assert doc["smoke"] is not full_size_cell(command, key, cset)
     if command in BY_ROLE:  # each role says which file holds it
-        held = {c["controller"]: c["gains_name"] for c in doc["controllers"]}
-        for gains_name, role in ROLES.items():
+        held = {c["controller"]: c["spec_name"] for c in doc["controllers"]}
+        for spec_name, role in ROLES.items():
             if role in names:
-                assert held[role] == gains_name, held
+                assert held[role] == spec_name, held
 
 
 # -- designer design --method fast, a tiny budget, on every car ---------------------------------

@@ -54,7 +54,7 @@ def test_designed_gains_file_replaces_the_published_ones(tmp_path, capsys):
     assert main(["bump", "--mass", "320", "--controller", "output", "--gains", str(path),
                  "--timestep-s", "1e-3", "--json", str(out), "--no-recording"]) == EXIT_OK
     doc = json.loads(out.read_text())
-    assert {r["gains_name"] for r in doc["results"]} == {"my-output"}
+    assert {r["spec_name"] for r in doc["results"]} == {"my-output"}
     assert all(r["paper_peaks"] is None for r in doc["results"])  # not the paper's gains
 
 

@@ -9,7 +9,7 @@ import pytest
 
 from designer.gains import paper_gains
 from designer.vehicles import FULL_CAR_CORNERS, load_whole_car
-from validate.analysis.compare import PAPER_RELATIVE_TOLERANCE, metrics
+from validate.analysis.metrics import PAPER_RELATIVE_TOLERANCE, metrics
 from validate.analysis.paper_tables import paper_peaks
 from validate.scenarios.whole_car import (
     BODY_PEAK_ROUND_OFF,
@@ -108,7 +108,7 @@ def test_the_paper_bump_on_the_decoupled_car_reproduces_table_2():
         t = rollout_whole_linear(twin, corner_law(controller, car.schedule(), timestep_s=DT_S),
                                  road, delay_steps=int(round(delay_s / DT_S)))
         printed = paper_peaks(controller.name, delay_s=delay_s, sprung_mass_kg=320.0,
-                              gains_name=controller.gains_name)
+                              spec_name=controller.spec_name)
         peaks = metrics(t.corner("front"), car.corner_quarter_car("front")).peaks
         for q, value in printed.items():
             if value is not None:

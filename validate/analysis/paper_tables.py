@@ -62,10 +62,10 @@ def _parse(text: str | None, source: str) -> PaperValue | None:
 
 
 def paper_peaks(controller: str, *, delay_s: float, sprung_mass_kg: float,
-                gains_name: str | None = None) -> dict[str, PaperValue | None] | None:
+                spec_name: str | None = None) -> dict[str, PaperValue | None] | None:
     """The printed bump peaks for this case, or None when the case is not in Tables 2/4.
 
-    Active rows hold only for the published gains (gains_name "paper-state-feedback" /
+    Active rows hold only for the published gains (spec_name "paper-state-feedback" /
     "paper-output-feedback"); passive rows for any delay (no actuator).
     """
     mass = int(sprung_mass_kg) if float(sprung_mass_kg).is_integer() else None
@@ -74,7 +74,7 @@ def paper_peaks(controller: str, *, delay_s: float, sprung_mass_kg: float,
     if controller == "passive":
         row = zip(QUANTITIES, _PASSIVE[mass], strict=True)
         return {q: _parse(v, "paper Tables 2/4, passive") for q, v in row}
-    if gains_name not in ("paper-state-feedback", "paper-output-feedback"):
+    if spec_name not in ("paper-state-feedback", "paper-output-feedback"):
         return None
     delay_ms = round(delay_s * 1e3, 9)
     for table, columns in _TABLES.items():

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 from dataclasses import asdict
 from typing import Any
 
-from validate.analysis.compare import Metrics
+from validate.analysis.metrics import Metrics
 from validate.scenarios.bump import BumpResult
 from validate.scenarios.compare import CompareResult
 from validate.scenarios.envelope import EnvelopeResult, RobustnessRow
@@ -56,7 +56,7 @@ def outcome_rows(result: BumpResult, *, extended: bool = False
     results: list[dict[str, Any]] = []
     comparisons: list[dict[str, Any]] = []
     for o in result.outcomes:
-        base = {"controller": o.controller.name, "gains_name": o.controller.gains_name,
+        base = {"controller": o.controller.name, "spec_name": o.controller.spec_name,
                 "kind": o.controller.kind, "note": o.controller.note}
         if o.diverged:
             results += [{**base, "model": m, "diverged": o.diverged} for m in ("linear", "mujoco")]
@@ -107,7 +107,7 @@ def random_json(result: RandomResult) -> dict[str, Any]:
     results = []
     for case in result.cases:
         entry: dict[str, Any] = {
-            "controller": case.controller, "gains_name": case.gains_name, "model": case.model,
+            "controller": case.controller, "spec_name": case.spec_name, "model": case.model,
             "note": notes.get(case.controller),
             "sprung_mass_kg": case.sprung_mass_kg, "delay_s": case.delay_s,
             "lead_in_s": case.lead_in_s,
@@ -193,7 +193,7 @@ def envelope_json(result: EnvelopeResult) -> dict[str, Any]:
                    "mujoco_events_below": p.mujoco_below.counts(),
                    "mujoco_events_above": p.mujoco_above.counts()} for p in result.random_points]
     # Results are named by role ("state"); which file holds each role is said here.
-    controllers = [{"controller": c.name, "gains_name": c.gains_name, "kind": c.kind}
+    controllers = [{"controller": c.name, "spec_name": c.spec_name, "kind": c.kind}
                    for c in result.controllers]
     return {"smoke": result.smoke, "controllers": controllers,
             "gamma2": result.gamma2, "certified": result.certified,

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from validate.analysis.compare import PAPER_RELATIVE_TOLERANCE
+from validate.analysis.metrics import PAPER_RELATIVE_TOLERANCE
 from validate.analysis.paper_tables import QUANTITIES
 from validate.present.formats import relative
 from validate.scenarios.compare import CompareResult
@@ -177,7 +177,7 @@ def controller_heading(c) -> str:
     """How a controller is named in a heading: 'state feedback, paper-state-feedback' for a
     static file in a paper role, 'skyhook-py, a python controller' for any other."""
     if c.gains is not None and c.name in PAPER_TABLES:
-        return f"{c.name} feedback, {c.gains_name}"
+        return f"{c.name} feedback, {c.spec_name}"
     return f"{c.name}, {'static gains' if c.gains is not None else f'a {c.kind} controller'}"
 
 
@@ -221,7 +221,7 @@ def bump_tables_markdown(result: ReportResult) -> tuple[str, list[str], int]:
                             misses.append(f"{role or c.name} {c.name} {mass:g} kg "
                                           f"{delay * 1e3:g} ms {q}: paper {p.text}, linear "
                                           f"{_fmt(q, lin)}, MuJoCo {_fmt(q, mj)}")
-                        rows.append([f"{c.name} ({o.controller.gains_name})", f"{delay * 1e3:g}",
+                        rows.append([f"{c.name} ({o.controller.spec_name})", f"{delay * 1e3:g}",
                                      f"{mass:g}", q,
                                      *([p.text if p else "-"] if paper else []),
                                      _fmt(q, lin), _fmt(q, mj),
@@ -276,7 +276,7 @@ def random_markdown(result: ReportResult) -> tuple[str, list[str], list[str], li
         if above:
             bad.append(f"{fig}: RMS ratio >= 1 at {', '.join(above)} ({claim})")
         else:
-            who = fig if fig == c.gains_name else f"{fig} ({c.gains_name})"
+            who = fig if fig == c.spec_name else f"{fig} ({c.spec_name})"
             good.append(f"{who}: RMS ratio < 1 for every mass and delay "
                         f"0-{max(s.delays_s) * 1e3:g} ms on both models"
                         + (", as the paper states" if paper else ""))
@@ -300,7 +300,7 @@ def random_markdown(result: ReportResult) -> tuple[str, list[str], list[str], li
         x2 = [r.ratio_to_passive(c.name, sprung_mass_kg=m, delay_s=d, model="mujoco",
                                  quantity="tyre_deflection_m")
               for m in s.sprung_masses_kg for d in s.delays_s]
-        notes.append(f"{c.gains_name}: RMS tyre deflection (road holding) relative to passive "
+        notes.append(f"{c.spec_name}: RMS tyre deflection (road holding) relative to passive "
                      f"{min(x2):.3f}-{max(x2):.3f} over every mass and delay"
                      + ("; the paper reports only the sprung acceleration ratio" if paper else ""))
     rows = []
@@ -733,7 +733,7 @@ def jitter_markdown(result, *, vehicle_name: str, figure: str | None,
     base_ms = 1e3 * s.base_delay_s
     steps = sorted({round(1e3 * (b - a), 6) for a, b in zip(s.amplitudes_s, s.amplitudes_s[1:],
                                                               strict=False)})
-    names = ", ".join(f"{c.name} ({c.gains_name}, {c.kind})" for c in s.controllers)
+    names = ", ".join(f"{c.name} ({c.spec_name}, {c.kind})" for c in s.controllers)
     lines = ["# Delay jitter: how much the controllers take", "",
              f"**{result.outside_certificate}.** The paper's certificate holds for a constant "
              f"delay only; each point's time-varying certificate (inside or outside, with its "
@@ -769,7 +769,7 @@ def jitter_markdown(result, *, vehicle_name: str, figure: str | None,
     for design in s.designs:
         c = next(c for c in s.controllers if c.name == design)
         title = _design_name(s, design)
-        lines += [f"## {title}" + ("" if c.gains_name == title else f" ({c.gains_name})"), ""]
+        lines += [f"## {title}" + ("" if c.spec_name == title else f" ({c.spec_name})"), ""]
         rows = []
         for d, kind, rate, m in s.series_keys():
             if d != design:

@@ -145,6 +145,6 @@ def recording_name(scenario) -> str:
         road, car = scenario.road, f"{scenario.vehicle_name}_{scenario.car.sprung_mass_kg:g}kg"
     else:
         road, car = scenario.road, f"{scenario.car.name}_{scenario.load_case.name}"
-    names = "-".join(c.gains_name for c in scenario.controllers)
+    names = "-".join(c.spec_name for c in scenario.controllers)
     return (f"road_{road.name}_{car}_{road.speed_m_per_s * 3.6:g}kmh_"
             f"{scenario.delay_s * 1e3:g}ms_{names}.rrd")

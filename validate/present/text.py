@@ -6,8 +6,8 @@ from __future__ import annotations
 import math
 
 from validate.analysis.comfort import CREST_FACTOR_LIMIT, MTVV_RATIO_LIMIT, VDV_RATIO_LIMIT
-from validate.analysis.compare import PAPER_RELATIVE_TOLERANCE, Comparison, Metrics
 from validate.analysis.events import Events
+from validate.analysis.metrics import PAPER_RELATIVE_TOLERANCE, Metrics, ModelComparison
 from validate.analysis.paper_tables import QUANTITIES
 from validate.present.formats import event_names, relative, wrap
 from validate.scenarios.bump import BumpResult
@@ -34,7 +34,7 @@ def agreement(x: float | None) -> str:
 
 def heading(controller) -> str:
     """'== state (paper-state-feedback)'; the gains' name only when it says more."""
-    name, gains = controller.name, controller.gains_name
+    name, gains = controller.name, controller.spec_name
     return f"== {name}" if gains == name else f"== {name} ({gains})"
 
 
@@ -55,7 +55,7 @@ def _fmt(value: float | None, quantity: str) -> str:
     return f"{value:.2f}" if quantity == "actuator_force_n" else f"{value:.5f}"
 
 
-def _comparison_rows(c: Comparison) -> list[str]:
+def _comparison_rows(c: ModelComparison) -> list[str]:
     """Peaks of both models beside the paper: 99 columns at most."""
     header = (f"{'':18s}{'paper':>8s}{'linear':>10s}{'MuJoCo':>10s}{'MJ/lin-1':>10s}"
               f"{'lin/paper-1':>12s}{'MJ/paper-1':>11s}{'max|MJ-lin|':>12s}")

@@ -261,7 +261,7 @@ def report_verdicts(result) -> list[Verdict]:
     merged, and the LMI certificate of its gains where the report computed one."""
     found = [v for b in result.bumps.values() for v in bump_verdicts(b)]
     out = merged([*found, *random_verdicts(result.random)])
-    gains = {c.name: c.gains_name for c in result.config.chosen}
+    gains = {c.name: c.spec_name for c in result.config.chosen}
     for i, v in enumerate(out):
         cert = result.certificates.get(gains.get(v.controller, v.controller))
         if cert and cert.get("available", True) and "certified" in cert:

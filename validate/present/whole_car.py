@@ -20,8 +20,8 @@ import numpy as np
 
 from designer.vehicles import LoadCase, WholeCar
 from validate.analysis.comfort import comfort_reactions
-from validate.analysis.compare import Metrics
 from validate.analysis.events import Events
+from validate.analysis.metrics import Metrics
 from validate.present.formats import relative, wrap
 from validate.present.text import heading
 from validate.scenarios.random import RMS_QUANTITIES
@@ -275,7 +275,7 @@ def random_json(result: WholeCarRandomResult) -> dict[str, Any]:
 
 
 def _controller_json(c: Controller) -> dict[str, Any]:
-    return {"controller": c.name, "gains_name": c.gains_name, "kind": c.kind, "note": c.note}
+    return {"controller": c.name, "spec_name": c.spec_name, "kind": c.kind, "note": c.note}
 
 
 def _metrics_json(m: Metrics) -> dict[str, Any]:
@@ -305,7 +305,7 @@ def _car_json(car: WholeCar, load_case: LoadCase, schedule) -> dict[str, Any]:
 
 
 def _controllers(scenario) -> str:
-    return "-".join(c.gains_name for c in scenario.controllers)
+    return "-".join(c.spec_name for c in scenario.controllers)
 
 
 def bump_recording_name(s: WholeCarBumpScenario) -> str:

@@ -28,8 +28,8 @@ from designer.parameters import PAPER_CAR, QuarterCar
 from designer.vehicles import PAPER_VEHICLE_NAME
 from mjcf.quarter_car import Effects, build_model, check_timestep
 from suite.cluster import TaskRunner, run_tasks
-from validate.analysis.compare import Comparison, compare
 from validate.analysis.events import Events, find_events
+from validate.analysis.metrics import ModelComparison, compare_models
 from validate.analysis.paper_tables import QUANTITIES, paper_peaks
 from validate.scenarios import inputs, results
 from validate.scenarios.loop_report import (
@@ -130,7 +130,7 @@ class Outcome:
     controller: Controller
     linear: Trajectory | None
     mujoco: Trajectory | None
-    comparison: Comparison | None
+    comparison: ModelComparison | None
     diverged: str | None
     events_linear: Events | None = None
     events_mujoco: Events | None = None
@@ -359,8 +359,8 @@ def _batched_outcomes(scenarios: Sequence[BumpScenario], progress: Callable[[str
         mujoco = batches["mujoco"].trajectory(j, controller=controller.name)
         paper = paper_peaks(controller.name, delay_s=scenario.delay_s,
                             sprung_mass_kg=car.sprung_mass_kg,
-                            gains_name=controller.gains_name) if scenario.is_paper_case else None
-        comparison = compare(linear, mujoco, car, gains_name=controller.gains_name, paper=paper)
+                            spec_name=controller.spec_name) if scenario.is_paper_case else None
+        comparison = compare_models(linear, mujoco, car, spec_name=controller.spec_name, paper=paper)
         if not extended:
             out[i].append(Outcome(
                 controller, linear, mujoco, comparison, None,

@@ -36,7 +36,7 @@ from designer.vehicles import PAPER_VEHICLE, Vehicle
 from mjcf.quarter_car import Effects
 from suite.cluster import TaskRunner, run_tasks
 from suite.errors import InputError
-from validate.analysis.compare import Metrics
+from validate.analysis.metrics import Metrics
 from validate.scenarios import results
 from validate.scenarios.bump import BumpResult, BumpScenario, run_bumps_on
 from validate.scenarios.random import RandomResult, RandomScenario, run_random_split

@@ -34,8 +34,8 @@ from designer.parameters import PAPER_CAR, PAPER_TABLE_MASSES_KG, QuarterCar
 from designer.vehicles import PAPER_VEHICLE, ScenarioDefaults, Vehicle
 from mjcf.quarter_car import Effects, build_model
 from suite.cluster import TaskRunner, run_tasks
-from validate.analysis.compare import metrics
 from validate.analysis.events import Events, find_events
+from validate.analysis.metrics import metrics
 from validate.errors import DivergedError, ScenarioError
 from validate.scenarios.bump import SETTLE_AFTER_BUMP_S
 from validate.sim.batch import rollout_linear_batch, rollout_mujoco_batch
@@ -424,7 +424,7 @@ class EnvelopeResult:
     not_scaled: dict[str, str] = field(default_factory=dict)
     smoke: bool = False  # a smoke-size run: it runs, its numbers are not for conclusions
     # The controllers, each named by its role (a gains file in the paper's state or output
-    # role is "state" / "output"; its file's name is its gains_name)
+    # role is "state" / "output"; its file's name is its spec_name)
     controllers: tuple[Controller, ...] = ()
 
 

@@ -206,7 +206,7 @@ class RandomCase:
     """
 
     controller: str
-    gains_name: str
+    spec_name: str
     model: str
     sprung_mass_kg: float
     delay_s: float
@@ -583,7 +583,7 @@ def _run_random(scenario: RandomScenario, *, chunk_sims: int,
             n_ok = sum(x is None for x in div)
             psd = psd_sum.get((model, i))
             cases.append(RandomCase(
-                controller=controller.name, gains_name=controller.gains_name, model=model,
+                controller=controller.name, spec_name=controller.spec_name, model=model,
                 sprung_mass_kg=m, delay_s=d, lead_in_s=s.lead_in_s(controller),
                 rms={q: rms[model][i, :, k].copy() for k, q in enumerate(RMS_QUANTITIES)},
                 diverged=div, events=tuple(events[model][i]),

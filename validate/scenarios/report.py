@@ -223,7 +223,7 @@ def build_report(config: ReportConfig, *, runner: TaskRunner | None = None,
             gains=as_run_on(c.gains, config.vehicle), car=config.vehicle.car,
             delay_bound_s=config.vehicle.delay_bound_s)
             for c in with_gains], progress=progress, what="certificates")
-    certificates = {c.gains_name: cert for c, cert in zip(with_gains, summaries, strict=True)}
+    certificates = {c.spec_name: cert for c, cert in zip(with_gains, summaries, strict=True)}
     timings["certificates"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()

@@ -44,10 +44,10 @@ from designer.vehicles import PAPER_VEHICLE_NAME, WholeCar
 from mjcf.quarter_car import Effects, build_model, check_timestep
 from suite import checks
 from suite.errors import InputError
-from validate.analysis.compare import Comparison, compare
 from validate.analysis.events import find_events
 from validate.analysis.iri import DEFAULT_SEGMENT_M, IriResult, check_uniform_profile, iri_m_per_km
 from validate.analysis.iso8608 import Iso8608Result, classify
+from validate.analysis.metrics import ModelComparison, compare_models
 from validate.errors import RoadError
 from validate.scenarios import inputs
 from validate.scenarios.bump import BumpResult, Outcome
@@ -213,7 +213,7 @@ def run_road(scenario: RoadScenario, *, progress: Callable[[str], None] | None =
             continue
         t_lin, t_mj = lin.trajectory(j, controller=c.name), mj.trajectory(j, controller=c.name)
         w_lin, w_mj = after_lead_in(t_lin, first), after_lead_in(t_mj, first)
-        comparison = compare(w_lin, w_mj, s.car, gains_name=c.gains_name, paper=None)
+        comparison = compare_models(w_lin, w_mj, s.car, spec_name=c.spec_name, paper=None)
         comparison = _with_comfort(comparison, t_lin, t_mj, s.car, first)
         outcomes.append(Outcome(
             c, t_lin, t_mj, comparison, None,
@@ -224,8 +224,8 @@ def run_road(scenario: RoadScenario, *, progress: Callable[[str], None] | None =
     return RoadResult(s, tuple(outcomes), costs=costs)
 
 
-def _with_comfort(c: Comparison, linear: Trajectory, mujoco: Trajectory, car: QuarterCar,
-                  first: int) -> Comparison:
+def _with_comfort(c: ModelComparison, linear: Trajectory, mujoco: Trajectory, car: QuarterCar,
+                  first: int) -> ModelComparison:
     """The comparison with each model's ISO 2631-1 comfort of the whole record filtered and
     the window evaluated (`metrics_after`)."""
     return replace(c, linear=metrics_after(linear, car, first),

@@ -5,7 +5,7 @@ One way through: `WholeCarBumpScenario` / `WholeCarRandomScenario` -> the road u
 corner (validate.sim.two_track) -> the MJCF car built for the load case (mjcf.whole_car) and
 its linear twin (validate.sim.whole_car) -> both rollouts per controller, the same controller
 at every corner scheduled on that corner's own mass -> per corner the numbers of Tables 2/4
-(validate.analysis.compare.metrics on the corner's quarter-car view), hard limits (eqs. (5),
+(validate.analysis.metrics.metrics on the corner's quarter-car view), hard limits (eqs. (5),
 (8) with the corner's own static load), lift-off and bump-stop events; for the body its heave,
 pitch and roll accelerations and the seat's -> the quarter-car comparison: each corner's
 quarter car (designer.vehicles.LoadedCar.corner_quarter_car: same corner mass, same road at
@@ -37,8 +37,8 @@ from mjcf.quarter_car import Effects, check_timestep
 from mjcf.quarter_car import build_model as build_quarter_car
 from mjcf.whole_car import build_model as build_whole_car
 from validate.analysis.comfort import WK, ComfortMetrics, comfort_metrics
-from validate.analysis.compare import Metrics, metrics, relative_difference
 from validate.analysis.events import Events, find_events
+from validate.analysis.metrics import Metrics, metrics, relative_difference
 from validate.analysis.paper_tables import QUANTITIES
 from validate.errors import DivergedError, ScenarioError
 from validate.scenarios import inputs
@@ -231,7 +231,7 @@ class WholeCarBumpScenario(_ScheduledCorners):
 
 @dataclass(frozen=True)
 class CornerComparison:
-    """One corner of one controller: both models' metrics (validate.analysis.compare) and
+    """One corner of one controller: both models' metrics (validate.analysis.metrics) and
     events, MuJoCo against the linear twin, and against the corner's quarter car.
 
     peak_relative_difference / max_abs_difference: MuJoCo vs linear, per quantity;

@@ -74,7 +74,9 @@ class Controller:
         return self.spec if isinstance(self.spec, Gains) else None
 
     @property
-    def gains_name(self) -> str:
+    def spec_name(self) -> str:
+        """The spec's own name (its file's `name`, "paper-state-feedback", ...); `name` is the
+        result's, which is the role ("state") for a published or a role-named static file."""
         return "passive" if self.spec is None else self.spec.name
 
     @property

@@ -57,7 +57,7 @@ def relative_difference(value: float, reference: float) -> float:
 
 
 @dataclass(frozen=True)
-class Comparison:
+class ModelComparison:
     """One controller on one scenario: the linear and MuJoCo metrics side by side.
 
     max_abs_difference[q]: the largest |MuJoCo - linear| over the trajectory, per quantity;
@@ -66,7 +66,7 @@ class Comparison:
     """
 
     controller: str
-    gains_name: str
+    spec_name: str
     linear: Metrics
     mujoco: Metrics
     max_abs_difference: dict[str, float]
@@ -80,13 +80,13 @@ class Comparison:
                 for q, p in (self.paper or {}).items() if p is not None}
 
 
-def compare(linear: Trajectory, mujoco: Trajectory, car: QuarterCar, *, gains_name: str,
-            paper: dict[str, PaperValue | None] | None) -> Comparison:
+def compare_models(linear: Trajectory, mujoco: Trajectory, car: QuarterCar, *, spec_name: str,
+                   paper: dict[str, PaperValue | None] | None) -> ModelComparison:
     """MuJoCo beside the linear model (and the paper's printed peaks, when given)."""
     lin_m, mj_m = metrics(linear, car), metrics(mujoco, car)
     lin_q, mj_q = linear.quantities(), mujoco.quantities()
-    return Comparison(
-        controller=linear.controller, gains_name=gains_name, linear=lin_m, mujoco=mj_m,
+    return ModelComparison(
+        controller=linear.controller, spec_name=spec_name, linear=lin_m, mujoco=mj_m,
         max_abs_difference={q: float(np.max(np.abs(mj_q[q] - lin_q[q]))) for q in QUANTITIES},
         peak_relative_difference={q: relative_difference(mj_m.peaks[q], lin_m.peaks[q])
                                   for q in QUANTITIES},
