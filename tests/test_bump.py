@@ -9,7 +9,7 @@ from designer.gains import paper_gains
 from designer.parameters import PAPER_CAR
 from mjcf.quarter_car import build_model
 from validate.analysis.paper_tables import QUANTITIES
-from validate.scenarios.bump import BumpScenario, run_bump
+from validate.scenarios.bump import BumpScenario, run_bump, run_bumps
 from validate.sim.controllers import select_controllers
 from validate.sim.roads import Bump, sample
 from validate.sim.rollout import rollout_linear, rollout_mujoco
@@ -22,13 +22,25 @@ PASSIVE_TOLERANCE = 0.001
 MODEL_AGREEMENT = 0.005
 
 
-@pytest.fixture(scope="module", params=[(256, 0), (320, 0), (384, 0), (256, 50), (320, 50), (384, 50)],
-                ids=lambda p: f"{p[0]}kg-{p[1]}ms")
-def paper_case(request):
-    mass, delay_ms = request.param
-    scenario = BumpScenario(car=PAPER_CAR.with_sprung_mass(mass), delay_s=delay_ms * 1e-3,
-                            bump=Bump(), timestep_s=DT_S, controllers=select_controllers("all"))
-    return run_bump(scenario)
+PAPER_CASES = [(256, 0), (320, 0), (384, 0), (256, 50), (320, 50), (384, 50)]
+
+
+def _scenario(car, delay_ms):
+    return BumpScenario(car=car, delay_s=delay_ms * 1e-3, bump=Bump(), timestep_s=DT_S,
+                        controllers=select_controllers("all"))
+
+
+@pytest.fixture(scope="module")
+def paper_results():
+    """Every table case in one run_bumps: value for value what run_bump gives each alone
+    (MuJoCo bit for bit, test_bumps_batched_...), in one batch instead of six."""
+    scenarios = [_scenario(PAPER_CAR.with_sprung_mass(m), d) for m, d in PAPER_CASES]
+    return dict(zip(PAPER_CASES, run_bumps(scenarios), strict=True))
+
+
+@pytest.fixture(params=PAPER_CASES, ids=lambda p: f"{p[0]}kg-{p[1]}ms")
+def paper_case(request, paper_results):
+    return paper_results[request.param]
 
 
 def test_passive_reproduces_table_2_within_0_1_percent(paper_case):
@@ -68,14 +80,27 @@ def test_sprung_acceleration_matches_table_2_to_four_digits(paper_case):
         assert abs(c.mujoco.peaks["sprung_accel_m_per_s2"] - p.value) < 1.5e-3
 
 
+def _off_table_car(mass, tyre_damping):
+    return replace(PAPER_CAR.with_sprung_mass(mass), tyre_damping_n_s_per_m=tyre_damping)
+
+
 # (300 kg, 20 ms, c_t = 0) checks what (270 kg, 35 ms, c_t = 0) checks in the default run: slow.
+OFF_TABLE_CASES = [(270.0, 35.0, 0.0), (350.0, 10.0, 400.0), (320.0, 50.0, 1500.0)]
+
+
+@pytest.fixture(scope="module")
+def off_table_results():
+    """The default off-table cases in one run_bumps (as paper_results)."""
+    scenarios = [_scenario(_off_table_car(m, c_t), d) for m, d, c_t in OFF_TABLE_CASES]
+    return dict(zip(OFF_TABLE_CASES, run_bumps(scenarios), strict=True))
+
+
 @pytest.mark.parametrize(("mass", "delay_ms", "tyre_damping"), [
-    pytest.param(300.0, 20.0, 0.0, marks=pytest.mark.slow), (270.0, 35.0, 0.0),
-    (350.0, 10.0, 400.0), (320.0, 50.0, 1500.0)])
-def test_mujoco_matches_linear_beyond_the_tables(mass, delay_ms, tyre_damping):
-    car = replace(PAPER_CAR.with_sprung_mass(mass), tyre_damping_n_s_per_m=tyre_damping)
-    result = run_bump(BumpScenario(car=car, delay_s=delay_ms * 1e-3, bump=Bump(), timestep_s=DT_S,
-                                   controllers=select_controllers("all")))
+    pytest.param(300.0, 20.0, 0.0, marks=pytest.mark.slow), *OFF_TABLE_CASES])
+def test_mujoco_matches_linear_beyond_the_tables(mass, delay_ms, tyre_damping, request):
+    case = (mass, delay_ms, tyre_damping)
+    result = (request.getfixturevalue("off_table_results")[case] if case in OFF_TABLE_CASES
+              else run_bump(_scenario(_off_table_car(mass, tyre_damping), delay_ms)))
     for outcome in result.outcomes:
         c = outcome.comparison
         assert c.paper is None  # not a table case
@@ -135,8 +160,6 @@ def test_bumps_batched_across_masses_and_delays_equal_their_single_runs():
     """run_bumps puts every scenario's rollouts in one batch per model: each simulation's
     numbers are those of its own scenario run alone, MuJoCo's bit for bit those of the
     single rollout, the linear model's to round-off."""
-    from validate.scenarios.bump import run_bumps
-
     dt, controllers = 1e-3, select_controllers("all")
     scenarios = [BumpScenario(car=PAPER_CAR.with_sprung_mass(m), delay_s=d, bump=Bump(),
                               timestep_s=dt, controllers=controllers)
