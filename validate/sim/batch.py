@@ -49,6 +49,7 @@ chunk (`DEFAULT_CHUNK_SIMS`).
 from __future__ import annotations
 
 import copy
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
@@ -97,6 +98,11 @@ TIMESTEP_MATCH_S = 1e-15
 # Simulations per chunk, a power of two: 2^8 simulations x 6001 samples x 10 series x 8 B =
 # 123 MB; the batch's per-step Python overhead (~30 us) is then ~3 % of 2^8 x 4 us of physics.
 DEFAULT_CHUNK_SIMS = 2 ** 8
+# A batch's threads meet at every step, at a cost that does not shrink with the batch (~0.1 ms
+# of CPU a step on the loaded 2-core machine: 2 simulations cost 112 us a step on 2 threads,
+# 21 us on one; 32 cost the same either way; benchmarks/mujoco_step_cost.py --nsim): a thread
+# is worth it only for this many simulations of its own. Any thread count gives the same bits.
+MIN_SIMS_PER_THREAD = 32
 
 
 @dataclass(frozen=True)
@@ -501,7 +507,8 @@ def rollout_mujoco_batch(models: Sequence[QuarterCarModel], control: np.ndarray 
     (nsim 1: on one MjData).
 
     models (nsim,) the compiled model of each simulation (one per mass, shared by reference);
-    all must come from `build_model` with the same time step as the roads. nthread 0: all CPUs.
+    all must come from `build_model` with the same time step as the roads. nthread 0: as many
+    as the batch keeps busy (`batch_threads`).
     extensions, stop_on_divergence: as for `rollout_linear_batch` (load events edit copies of
     the models, never the models given).
     """
@@ -526,7 +533,7 @@ def rollout_mujoco_batch(models: Sequence[QuarterCarModel], control: np.ndarray 
         if id(qc.model) not in fast:
             fast[id(qc.model)] = _without_idle_stages(qc.model)
     batch = (OneData(fast[id(qc0.model)]) if nsim == 1
-             else Batch(fast[id(qc0.model)], nsim, nthread=nthread))
+             else Batch(fast[id(qc0.model)], nsim, nthread=batch_threads(nsim, nthread)))
     own: list[mujoco.MjModel] = []
     if events:  # each simulation on its own copy, edited at its events
         own = [copy.copy(fast[id(qc.model)]) for qc in models]
@@ -584,6 +591,14 @@ def rollout_mujoco_batch(models: Sequence[QuarterCarModel], control: np.ndarray 
                              np.ascontiguousarray(qc0.sprung_accel_from_sensor(sensors).T),
                              np.ascontiguousarray(sensors[..., force_sensor].T),
                              line.commanded.T, z, tuple(watch.found), ext.record(dt))
+
+
+def batch_threads(nsim: int, nthread: int = 0) -> int:
+    """The threads a MuJoCo batch of nsim simulations steps on: `nthread`, or for 0 one per
+    MIN_SIMS_PER_THREAD simulations, at least one and at most one per CPU."""
+    if nthread:
+        return nthread
+    return max(1, min(os.cpu_count() or 1, nsim // MIN_SIMS_PER_THREAD))
 
 
 def _without_idle_stages(model: mujoco.MjModel) -> mujoco.MjModel:
