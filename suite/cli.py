@@ -55,7 +55,7 @@ class Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
 
 
-def build_parser(prog: str, description: str, commands: Sequence[Command]) -> Parser:
+def _build_parser(prog: str, description: str, commands: Sequence[Command]) -> Parser:
     """The argparse parser of a command line: one subparser per Command."""
     parser = Parser(prog=prog, description=description)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
@@ -77,7 +77,7 @@ def run(prog: str, description: str, commands: Sequence[Command],
     ended, they are ignored, so that a signal arriving while the process exits cannot turn a
     kept result (say, gains written after an interrupted search, exit 130) into a death by
     signal."""
-    parser = build_parser(prog, description, commands)
+    parser = _build_parser(prog, description, commands)
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
         args = parser.parse_args(argv)
@@ -268,13 +268,6 @@ def positive(option: str, value: float, *, reason: str = "") -> float:
     """The value, or InputError if it is not finite and > 0."""
     if not (math.isfinite(value) and value > 0):
         raise InputError(f"{option} must be finite and > 0{reason}, got {value!r}")
-    return value
-
-
-def nonnegative(option: str, value: float) -> float:
-    """The value, or InputError if it is not finite and >= 0."""
-    if not (math.isfinite(value) and value >= 0):
-        raise InputError(f"{option} must be finite and >= 0, got {value!r}")
     return value
 
 

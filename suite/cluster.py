@@ -33,16 +33,16 @@ from suite.errors import ClusterError, InputError
 # A scheduler that does not answer within this time is reported as unreachable (exit 2)
 # rather than leaving the command waiting; a live scheduler on a network answers in
 # milliseconds, so a few seconds is generous.
-DASK_CONNECT_TIMEOUT_S = 3.0
+_DASK_CONNECT_TIMEOUT_S = 3.0
 # Workers ended at once (`close_pool(..., now=True)`) are waited for this long at most [s].
-WORKER_EXIT_TIMEOUT_S = 5.0
+_WORKER_EXIT_TIMEOUT_S = 5.0
 # What `--scheduler` accepts: a Dask comm address with a host and a port.
-SCHEDULER_ADDRESS = re.compile(r"^(tcp|tls)://(\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.-]+):(\d{1,5})$")
+_SCHEDULER_ADDRESS = re.compile(r"^(tcp|tls)://(\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.-]+):(\d{1,5})$")
 
 
 def check_scheduler_address(address: str) -> str:
     """Refuse a scheduler address that is not tcp://HOST:PORT (or tls://), before any work."""
-    match = SCHEDULER_ADDRESS.match(address or "")
+    match = _SCHEDULER_ADDRESS.match(address or "")
     if not match or not 0 < int(match.group(3)) < 65536:
         raise ClusterError(f"--scheduler {address!r} is not a Dask scheduler address of the "
                            f"form tcp://HOST:PORT (port 1-65535)")
@@ -50,7 +50,7 @@ def check_scheduler_address(address: str) -> str:
 
 
 @contextlib.contextmanager
-def quiet_dask_logs() -> Iterator[None]:
+def _quiet_dask_logs() -> Iterator[None]:
     """Dask logs a connection failure with a traceback before raising it; the raised error is
     reported in one line instead."""
     loggers = [logging.getLogger(name) for name in ("distributed", "tornado", "asyncio")]
@@ -64,7 +64,7 @@ def quiet_dask_logs() -> Iterator[None]:
             lg.setLevel(level)
 
 
-def connect(address: str, *, timeout_s: float = DASK_CONNECT_TIMEOUT_S):
+def _connect(address: str, *, timeout_s: float = _DASK_CONNECT_TIMEOUT_S):
     """A `distributed.Client` of the scheduler at `address`, or ClusterError in one line."""
     try:
         from distributed import Client
@@ -73,7 +73,7 @@ def connect(address: str, *, timeout_s: float = DASK_CONNECT_TIMEOUT_S):
                            "pip install 'suspension-validation[dask]'") from None
     check_scheduler_address(address)
     try:
-        with quiet_dask_logs():
+        with _quiet_dask_logs():
             return Client(address, set_as_default=False, timeout=timeout_s)
     except (OSError, TimeoutError, ValueError) as exc:
         raise ClusterError(f"cannot reach the Dask scheduler {address!r}: "
@@ -132,7 +132,7 @@ def close_pool(pool: ProcessPoolExecutor, *, now: bool = False) -> None:
     for process in workers:
         with contextlib.suppress(OSError, ValueError):
             process.kill()
-    deadline = time.monotonic() + WORKER_EXIT_TIMEOUT_S
+    deadline = time.monotonic() + _WORKER_EXIT_TIMEOUT_S
     for process in workers:
         with contextlib.suppress(OSError, ValueError, AssertionError):
             process.join(max(0.0, deadline - time.monotonic()))
@@ -152,7 +152,7 @@ class TaskRunner:
         self._pool = self._client = None
         self._abandoned = False  # a map was interrupted: its running tasks are not wanted
         if scheduler:
-            self._client = connect(scheduler)
+            self._client = _connect(scheduler)
             self.n_workers = max(1, sum(self._client.nthreads().values()))
             self.description = f"dask {scheduler}, {self.n_workers} worker threads"
         else:

@@ -39,7 +39,7 @@ INTERRUPTS: tuple[signal.Signals, ...] = tuple(
     if s is not None)
 
 #: A worker checks this often whether its parent is still there [s].
-PARENT_CHECK_INTERVAL_S = 0.2
+_PARENT_CHECK_INTERVAL_S = 0.2
 
 _last: signal.Signals | None = None
 
@@ -113,7 +113,7 @@ def deferred_sigint() -> contextlib.AbstractContextManager[InterruptCount]:
     return _policy(InterruptCount(raise_first=False))
 
 
-def ignore_interrupts() -> None:
+def _ignore_interrupts() -> None:
     """Ignore SIGINT, SIGTERM and SIGHUP from now on (in this process's main thread)."""
     if threading.current_thread() is threading.main_thread():
         for s in INTERRUPTS:
@@ -139,9 +139,9 @@ def detach_worker(parent_pid: int) -> None:
     """In a worker process: leave the interrupts to the parent (ignore them) and exit as soon
     as the process `parent_pid` that made the pool is gone (or a zombie), or the worker's own
     parent (the same process, or a fork server) changes: a daemon thread checks every
-    `PARENT_CHECK_INTERVAL_S`; a pool worker would otherwise wait for work forever. A worker
+    `_PARENT_CHECK_INTERVAL_S`; a pool worker would otherwise wait for work forever. A worker
     that starts after its parent died (spawned workers start slowly) exits at once."""
-    ignore_interrupts()
+    _ignore_interrupts()
     first = os.getppid()
 
     def orphaned() -> bool:
@@ -152,7 +152,7 @@ def detach_worker(parent_pid: int) -> None:
 
     def watch() -> None:
         while not orphaned():
-            time.sleep(PARENT_CHECK_INTERVAL_S)
+            time.sleep(_PARENT_CHECK_INTERVAL_S)
         os._exit(0)
 
     threading.Thread(target=watch, name="parent-watch", daemon=True).start()
