@@ -15,7 +15,7 @@ Python warning callback that raises aborts the process) and no Python code, henc
 handler, runs inside it. The rollouts find a blow-up by the warning counters of each
 simulation (`data.warning`, `Batch.warning`) and name it with MuJoCo's own text for the
 counted warning (`describe`, from `mujoco.mju_warningText`), so the report says which
-simulation warned even when many ran at once. `recent()` returns the recorded messages.
+simulation warned even when many ran at once; `_MESSAGES` keeps the latest messages.
 """
 
 from __future__ import annotations
@@ -26,10 +26,10 @@ from collections.abc import Iterable
 import mujoco
 
 # The latest messages MuJoCo handed to the handler (each also counted in its MjData).
-MAX_RECORDED = 64
+_MAX_RECORDED = 64
 # How `describe` begins.
 WARNED = "MuJoCo warned: "
-_MESSAGES: collections.deque[str] = collections.deque(maxlen=MAX_RECORDED)
+_MESSAGES: collections.deque[str] = collections.deque(maxlen=_MAX_RECORDED)
 
 
 def install() -> bool:
@@ -42,12 +42,7 @@ def install() -> bool:
     return current == _MESSAGES.append
 
 
-def recent() -> list[str]:
-    """The warnings MuJoCo reported in this process, latest last (at most MAX_RECORDED)."""
-    return list(_MESSAGES)
-
-
-def counted(warning) -> list[tuple[int, int, int]]:
+def _counted(warning) -> list[tuple[int, int, int]]:
     """(warning type, lastinfo, number) of every warning type counted in `warning`: an
     MjData's `data.warning`, or one simulation's row (nwarning, 2) of `Batch.warning`
     ((lastinfo, number) per type)."""
@@ -58,10 +53,10 @@ def counted(warning) -> list[tuple[int, int, int]]:
 
 
 def describe(warning) -> str | None:
-    """MuJoCo's own words for the warnings counted in `warning` (see `counted`), one line:
+    """MuJoCo's own words for the warnings counted in `warning` (see `_counted`), one line:
     'MuJoCo warned: Nan, Inf or huge value in CTRL at ACTUATOR 0. The simulation is unstable.
     (1 time)'; None if none was counted."""
-    found = counted(warning)
+    found = _counted(warning)
     if not found:
         return None
     texts = [f"{mujoco.mju_warningText(kind, info).strip()} ({number} time"

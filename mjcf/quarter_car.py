@@ -19,7 +19,7 @@ from mjcf import mujoco_log  # noqa: F401  (MuJoCo's warnings recorded, not prin
 from mjcf.errors import ModelError
 from suite import checks
 
-QUARTER_CAR_XML = Path(__file__).with_name("quarter_car.xml")
+_QUARTER_CAR_XML = Path(__file__).with_name("quarter_car.xml")
 
 # The road joint is kinematic: the rollout writes its position and velocity each step. With
 # this armature a tyre force of 1e4 N moves it by ~1e-20 m within a 1e-4 s step.
@@ -136,7 +136,7 @@ def build_model(car: QuarterCar, *, timestep_s: float, effects: Effects = Effect
     if effects.one_sided_tyre and car.tyre_damping_n_s_per_m != 0.0:
         raise ModelError(f"a one-sided tyre needs c_t = 0 (MuJoCo's tendon damping acts off the "
                          f"ground too), got c_t = {car.tyre_damping_n_s_per_m!r} N s/m")
-    spec = mujoco.MjSpec.from_file(str(QUARTER_CAR_XML))
+    spec = mujoco.MjSpec.from_file(str(_QUARTER_CAR_XML))
     spec.option.timestep = timestep_s
     spec.option.gravity = [0.0, 0.0, -GRAVITY_M_PER_S2]
     spec.body("chassis").mass = car.sprung_mass_kg

@@ -39,18 +39,18 @@ from mjcf.quarter_car import (
     compile_spec,
 )
 
-FULL_CAR_XML = Path(__file__).with_name("full_car.xml")
-HALF_CAR_XML = Path(__file__).with_name("half_car.xml")
-SUSPENSION_KINDS = ("spatial", "fixed")
+_FULL_CAR_XML = Path(__file__).with_name("full_car.xml")
+_HALF_CAR_XML = Path(__file__).with_name("half_car.xml")
+_SUSPENSION_KINDS = ("spatial", "fixed")
 HEAVE_JOINT, PITCH_JOINT, ROLL_JOINT = "heave", "pitch", "roll"
 CHASSIS = "chassis"
 SEAT_SITE, SEAT_ACCEL_SENSOR = "seat", "seat_acc"
 # A spatial strut flips its direction if its two sites cross: its design length must exceed
 # the travel this many times over (the paper's 0.08 m against a 0.25 m strut: 3.1).
-MIN_STRUT_LENGTH_PER_TRAVEL = 2.0
+_MIN_STRUT_LENGTH_PER_TRAVEL = 2.0
 # Looks only: the body shell overhangs the axles by this much and is this thick [m]; the tyre
 # is this wide [m].
-SHELL_OVERHANG_M, SHELL_HALF_HEIGHT_M, TYRE_HALF_WIDTH_M = 0.45, 0.12, 0.1
+_SHELL_OVERHANG_M, _SHELL_HALF_HEIGHT_M, _TYRE_HALF_WIDTH_M = 0.45, 0.12, 0.1
 
 
 def suspension_name(corner: str) -> str:
@@ -141,8 +141,8 @@ def build_model(whole: WholeCar, load_case: LoadCase = EMPTY_LOAD_CASE, *, times
     `suspension` ("spatial" or "fixed"), resting in static equilibrium at qpos0 (ModelError
     if it cannot be built)."""
     check_timestep(timestep_s)
-    if suspension not in SUSPENSION_KINDS:
-        raise ModelError(f"suspension must be one of {', '.join(SUSPENSION_KINDS)}, "
+    if suspension not in _SUSPENSION_KINDS:
+        raise ModelError(f"suspension must be one of {', '.join(_SUSPENSION_KINDS)}, "
                          f"got {suspension!r}")
     loaded = whole.loaded(load_case)
     if effects.one_sided_tyre:
@@ -153,11 +153,11 @@ def build_model(whole: WholeCar, load_case: LoadCase = EMPTY_LOAD_CASE, *, times
                                  f"N s/m")
     strut_length = loaded.cg_height_m - whole.wheel_radius_m
     travel = max(whole.front.max_suspension_deflection_m, whole.rear.max_suspension_deflection_m)
-    if suspension == "spatial" and strut_length < MIN_STRUT_LENGTH_PER_TRAVEL * travel:
+    if suspension == "spatial" and strut_length < _MIN_STRUT_LENGTH_PER_TRAVEL * travel:
         raise ModelError(f"the struts ({strut_length:.3f} m from the CoM height to the wheel "
-                         f"centres) must be at least {MIN_STRUT_LENGTH_PER_TRAVEL:g} x the travel "
+                         f"centres) must be at least {_MIN_STRUT_LENGTH_PER_TRAVEL:g} x the travel "
                          f"{travel:g} m long for spatial tendons (use suspension='fixed')")
-    spec = mujoco.MjSpec.from_file(str(FULL_CAR_XML if whole.is_full else HALF_CAR_XML))
+    spec = mujoco.MjSpec.from_file(str(_FULL_CAR_XML if whole.is_full else _HALF_CAR_XML))
     spec.option.timestep = timestep_s
     spec.option.gravity = [0.0, 0.0, -GRAVITY_M_PER_S2]
     _write_body(spec, loaded)
@@ -196,8 +196,8 @@ def _write_body(spec: mujoco.MjSpec, loaded: LoadedCar) -> None:
     body.fullinertia = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
     x, y = loaded.corner_x_m, loaded.corner_y_m
     half_width = (float(np.max(y) - np.min(y)) / 2 if car.is_full else 0.7)
-    spec.geom("body_shell").size = [float(np.max(x) - np.min(x)) / 2 + SHELL_OVERHANG_M,
-                                    half_width, SHELL_HALF_HEIGHT_M]
+    spec.geom("body_shell").size = [float(np.max(x) - np.min(x)) / 2 + _SHELL_OVERHANG_M,
+                                    half_width, _SHELL_HALF_HEIGHT_M]
     spec.geom("body_shell").pos = [float(np.max(x) + np.min(x)) / 2, float(np.max(y) + np.min(y)) / 2,
                                    0.0]
     spec.site(SEAT_SITE).pos = [float(loaded.seat_m[0]), float(loaded.seat_m[1]), 0.0]
@@ -214,7 +214,7 @@ def _write_corner(spec: mujoco.MjSpec, loaded: LoadedCar, i: int, corner: str, *
     wheel = spec.body(f"wheel_{corner}")
     wheel.pos = [x, y, radius]
     wheel.mass = axle.unsprung_mass_kg
-    spec.geom(f"tyre_{corner}").size = [radius, TYRE_HALF_WIDTH_M, 0.0]
+    spec.geom(f"tyre_{corner}").size = [radius, _TYRE_HALF_WIDTH_M, 0.0]
     spec.site(strut_site(corner)).pos = [x, y, 0.0]
 
     k_s = axle.suspension_stiffness_n_per_m

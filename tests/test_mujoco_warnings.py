@@ -76,7 +76,7 @@ def test_a_single_rollout_reports_mujocos_words(tmp_path, monkeypatch, capfd):
     message = str(err.value)
     assert message.startswith("mujoco rollout of 'absurd' diverged by t = ")
     assert f"MuJoCo warned: {CTRL_WARNING} (" in message and "\n" not in message
-    assert any(CTRL_WARNING in m for m in mujoco_log.recent())
+    assert any(CTRL_WARNING in m for m in mujoco_log._MESSAGES)
     out, errors = capfd.readouterr()
     _no_mujoco_output(out + errors)
     assert list(tmp_path.iterdir()) == []
