@@ -27,27 +27,26 @@ from designer.errors import SettingsError
 from designer.evaluator import Evaluations
 
 # Section 4: "The controller parameter search space is defined as [-1e4 1e4]".
-PAPER_GAIN_BOUND = 1.0e4
+_PAPER_GAIN_BOUND = 1.0e4
 # The paper does not give the code length; 20 bits put the grid at 2e4/(2^20-1) = 0.019,
 # finer than the 5 significant digits of the published gains (e.g. -43.5).
 BITS_PER_GAIN = 20
 # Section 4: N_p = 80, p_c = 0.8, p_m = 0.02, N_g = 300; "independently run 50 times".
 PAPER_POPULATION = 80
 PAPER_GENERATIONS = 300
-PAPER_CROSSOVER_PROBABILITY = 0.8
-PAPER_MUTATION_PROBABILITY = 0.02
-PAPER_RUNS = 50
+_PAPER_CROSSOVER_PROBABILITY = 0.8
+_PAPER_MUTATION_PROBABILITY = 0.02
 # Not given in the paper: binary tournaments and linear ranking with selective pressure 2
 # are the defaults of the GA toolboxes of its time (Sheffield GA toolbox `ranking`).
-TOURNAMENT_SIZE = 2
-SELECTIVE_PRESSURE = 2.0
+_TOURNAMENT_SIZE = 2
+_SELECTIVE_PRESSURE = 2.0
 # Elitist reinsertion keeps this many best parents; 2 of 80 is a generation gap of 0.975.
-N_ELITE = 2
+_N_ELITE = 2
 # Infeasible gains rank behind every feasible gamma_1 (physical floor ~11, feasible values
 # are O(10-100)); their beta is added so closer-to-feasible gains rank first (Section 3).
 INFEASIBLE_OBJECTIVE = 1.0e6
 # A candidate whose certificate returned no finite beta (failed solve) ranks last of all.
-UNRANKABLE_OBJECTIVE = 1.0e12
+_UNRANKABLE_OBJECTIVE = 1.0e12
 
 
 @dataclass(frozen=True)
@@ -57,13 +56,13 @@ class GASettings:
     population: int = PAPER_POPULATION
     generations: int = PAPER_GENERATIONS
     runs: int = 1
-    crossover_probability: float = PAPER_CROSSOVER_PROBABILITY
-    mutation_probability: float = PAPER_MUTATION_PROBABILITY
-    gain_min: float = -PAPER_GAIN_BOUND
-    gain_max: float = PAPER_GAIN_BOUND
+    crossover_probability: float = _PAPER_CROSSOVER_PROBABILITY
+    mutation_probability: float = _PAPER_MUTATION_PROBABILITY
+    gain_min: float = -_PAPER_GAIN_BOUND
+    gain_max: float = _PAPER_GAIN_BOUND
     bits_per_gain: int = BITS_PER_GAIN
-    tournament_size: int = TOURNAMENT_SIZE
-    n_elite: int = N_ELITE
+    tournament_size: int = _TOURNAMENT_SIZE
+    n_elite: int = _N_ELITE
 
     def __post_init__(self) -> None:
         check_count("population", self.population, minimum=max(2, self.n_elite + 1))
@@ -111,18 +110,6 @@ def decode(chromosomes: np.ndarray, *, n_genes: int, gain_min: float, gain_max: 
     return gain_min + integers * ((gain_max - gain_min) / _levels(bits_per_gain))
 
 
-def encode(gains: np.ndarray, *, gain_min: float, gain_max: float,
-           bits_per_gain: int) -> np.ndarray:
-    """Gains (M, n_genes) -> chromosomes (M, n_genes*bits) of the nearest grid point
-    (values outside the bounds are clipped to them). Inverse of `decode` on the grid."""
-    gains = np.atleast_2d(np.asarray(gains, dtype=float))
-    step = (gain_max - gain_min) / _levels(bits_per_gain)
-    integers = np.rint((np.clip(gains, gain_min, gain_max) - gain_min) / step).astype(np.int64)
-    shifts = np.arange(bits_per_gain - 1, -1, -1, dtype=np.int64)
-    bits = (integers[..., None] >> shifts) & 1
-    return bits.reshape(gains.shape[0], -1).astype(np.uint8)
-
-
 # ---------------------------------------------------------------- operators
 
 
@@ -130,11 +117,11 @@ def objective_value(evaluations: Evaluations) -> np.ndarray:
     """The value minimised (Section 3): gamma_1 if feasible, else INFEASIBLE_OBJECTIVE + beta."""
     beta = np.asarray(evaluations.beta, dtype=float)
     infeasible = np.where(np.isfinite(beta), INFEASIBLE_OBJECTIVE + np.maximum(beta, 0.0),
-                          UNRANKABLE_OBJECTIVE)
+                          _UNRANKABLE_OBJECTIVE)
     return np.where(evaluations.is_feasible, evaluations.gamma1, infeasible)
 
 
-def rank_fitness(objective: np.ndarray, *, selective_pressure: float = SELECTIVE_PRESSURE
+def rank_fitness(objective: np.ndarray, *, selective_pressure: float = _SELECTIVE_PRESSURE
                  ) -> np.ndarray:
     """Linear rank-based fitness: the best (lowest objective) gets `selective_pressure`, the
     worst 2 - selective_pressure. Ties are broken by position (stable sort)."""
@@ -188,8 +175,8 @@ def elitist_reinsertion(parents: np.ndarray, parent_objective: np.ndarray,
             np.concatenate([parent_objective[elite], offspring_objective]))
 
 
-def breed(population: np.ndarray, objective: np.ndarray, settings: GASettings,
-          rng: np.random.Generator) -> np.ndarray:
+def _breed(population: np.ndarray, objective: np.ndarray, settings: GASettings,
+           rng: np.random.Generator) -> np.ndarray:
     """Selection, crossover and mutation: the offspring (population - n_elite rows)."""
     n_offspring = population.shape[0] - settings.n_elite
     fitness = rank_fitness(objective)
@@ -225,7 +212,7 @@ class GARun:
             self._asked = self.rng.integers(0, 2, size=(self.settings.population, n_bits),
                                             dtype=np.uint8)
         else:
-            self._asked = breed(self.population, self.objective, self.settings, self.rng)
+            self._asked = _breed(self.population, self.objective, self.settings, self.rng)
         return decode(self._asked, **self._coding)
 
     def tell(self, objective: np.ndarray) -> None:

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
+from support_ga import encode
 
 from designer import ga
 from designer.evaluator import Evaluations, Evaluator
@@ -102,14 +103,14 @@ def test_decode_encode_round_trip_on_the_grid():
     chromosomes = rng.integers(0, 2, size=(50, 3 * bits), dtype=np.uint8)
     coding = dict(gain_min=-1e4, gain_max=1e4, bits_per_gain=bits)
     gains = ga.decode(chromosomes, n_genes=3, **coding)
-    np.testing.assert_array_equal(ga.encode(gains, **coding), chromosomes)
+    np.testing.assert_array_equal(encode(gains, **coding), chromosomes)
 
 
 def test_encode_is_nearest_grid_point_and_ends_map_to_bounds():
     coding = dict(gain_min=-1e4, gain_max=1e4, bits_per_gain=ga.BITS_PER_GAIN)
     step = 2e4 / (2 ** ga.BITS_PER_GAIN - 1)
     K = paper_gains("state").K.reshape(1, -1)
-    back = ga.decode(ga.encode(K, **coding), n_genes=K.size, **coding)
+    back = ga.decode(encode(K, **coding), n_genes=K.size, **coding)
     assert np.max(np.abs(back - K)) <= step / 2 + 1e-9
     ends = np.array([[0] * ga.BITS_PER_GAIN + [1] * ga.BITS_PER_GAIN], dtype=np.uint8)
     np.testing.assert_allclose(ga.decode(ends, n_genes=2, **coding), [[-1e4, 1e4]])
