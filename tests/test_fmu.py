@@ -133,7 +133,7 @@ def test_export_fmu_command_writes_only_the_files_named(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv, needle", [
-    (["--out", "k.fmu", "--mapping", "GAINS"], "is the same file as --gains"),
+    (["--out", "k.fmu", "--mapping", "GAINS"], "is the same file as --controller-file"),
     (["--out", "k.zip"], "ends in .fmu"),
     (["--out", "k.fmu", "--mass-kg", "300"], "give no mass"),
     (["--out", "k.fmu", "--control-period-s", "0"], "--control-period-s must be finite and > 0"),

@@ -169,11 +169,11 @@ def test_an_output_that_is_an_input_or_another_output_is_refused(tmp_path, capsy
         ("validate", ["bump", "--mass", "256", "--json", str(same), "--recording", str(same)],
          "is the same file as --json"),
         ("validate", ["bump", "--mass", "256", "--gains", str(g), "--json", str(g)],
-         "is the same file as --gains"),
+         "is the same file as --controller-file"),
         ("validate", ["bump", "--mass", "256", "--gains", str(g), "--json", str(link)],
-         "is the same file as --gains"),
+         "is the same file as --controller-file"),
         ("validate", ["random", "--mass", "256", "--gains", str(g), "--recording", str(g)],
-         "is the same file as --gains"),
+         "is the same file as --controller-file"),
         ("designer", ["certify", "--gains", str(g), "--json", str(g)], "same file as --gains"),
     ]
     (tmp_path / "C.json").write_text("[[1, 0, 0, 0], [0, 0, 1, 0]]")

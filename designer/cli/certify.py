@@ -51,10 +51,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """Options of `designer certify`."""
     add_vehicle_arguments(p)
     source = p.add_mutually_exclusive_group()
-    source.add_argument("--gains", metavar="FILE", action="append",
+    source.add_argument("--controller-file", "--gains", metavar="FILE", action="append",
+                        dest="controller_file",
                         help="controller file: static gains (designer/gains.py) are certified; "
                              "for a linear dynamic controller only the exact analysis runs "
-                             "(one file per run)")
+                             "(one file per run; --gains is the older spelling)")
     source.add_argument("--paper", choices=("state", "output"),
                         help="published gains of Section 4.1 (state) or 4.2 (output); "
                              "the default is --paper state")
@@ -80,10 +81,12 @@ def run(args: argparse.Namespace) -> int:
     from designer.varying_delay import CONSTANT, delay_variation_of
     from designer.vehicles import load_vehicle
 
-    if args.gains and len(args.gains) > 1:  # the last one would silently win
-        raise InputError(f"designer certify takes one --gains FILE, got {len(args.gains)} "
-                         f"({', '.join(map(repr, args.gains))}): certify each in its own run")
-    args.gains = args.gains[0] if args.gains else None
+    files_given = args.controller_file or []
+    if len(files_given) > 1:  # the last one would silently win
+        raise InputError(f"designer certify takes one --controller-file FILE, got "
+                         f"{len(files_given)} ({', '.join(map(repr, files_given))}): certify "
+                         f"each in its own run")
+    args.controller_file = files_given[0] if files_given else None
     variation = delay_variation_of(args.delay_variation, name="--delay-variation",
                                    error=InputError)
     if args.vehicle is not None:
@@ -100,7 +103,8 @@ def run(args: argparse.Namespace) -> int:
     vehicle = load_vehicle(args.vehicle)
     gamma2 = gamma2_from("--gamma2", args.gamma2)
     delay_bound_s = delay_bound_from("--delay-bound-ms", args.delay_bound_ms, vehicle)
-    inputs = {option: [path] for option, path in (("--gains", args.gains), ("--vehicle", args.vehicle))
+    inputs = {option: [path] for option, path in (("--controller-file", args.controller_file),
+                                                        ("--vehicle", args.vehicle))
               if path and os.path.exists(path)}
     if args.json is not None:
         files.check_output_file("--json", args.json)
@@ -109,15 +113,15 @@ def run(args: argparse.Namespace) -> int:
     from designer.controllers import as_run_on, controller_note, exact_grid_of, load_controller
     from designer.gains import Gains, paper_gains
 
-    if args.gains:
-        spec = load_controller(args.gains)
+    if args.controller_file:
+        spec = load_controller(args.controller_file)
     elif vehicle.is_paper or args.allow_foreign_gains:
         spec = paper_gains(args.paper or "state")
     else:
         raise InputError(f"there are no published gains for vehicle {vehicle.name!r}: give "
-                         f"--gains FILE designed for it, or --allow-foreign-gains to certify "
+                         f"--controller-file FILE designed for it, or --allow-foreign-gains to certify "
                          f"the paper's on it")
-    source = f"controller file {args.gains!r}" if args.gains else f"gains {spec.name!r}"
+    source = f"controller file {args.controller_file!r}" if args.controller_file else f"gains {spec.name!r}"
     note = controller_note(spec, vehicle, allow_foreign=args.allow_foreign_gains, source=source)
     if isinstance(spec, Gains) and (run := as_run_on(spec, vehicle)) is not spec:
         spec = run  # certify what runs on this vehicle, over its range

@@ -13,13 +13,15 @@ from suite.errors import EXIT_OK, InputError
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Options of `designer export-fmu`."""
-    p.add_argument("--gains", required=True, metavar="FILE",
+    p.add_argument("--controller-file", "--gains", required=True, metavar="FILE",
+                   dest="controller_file",
                    help="the controller file to export: static gains (K(alpha), scheduled on "
-                        "the FMU's parameter sprung_mass_kg) or an lti controller")
+                        "the FMU's parameter sprung_mass_kg) or an lti controller (--gains is "
+                        "the older spelling)")
     p.add_argument("--out", required=True, metavar="FILE.fmu", help="the FMU to write")
     p.add_argument("--mapping", default=None, metavar="FILE.json",
                    help="also write the controller file of kind fmu that maps the FMU to the "
-                        "loop (C_y, inputs, output; run it with validate ... --gains FILE.json "
+                        "loop (C_y, inputs, output; run it with validate ... --controller-file FILE.json "
                         "--fmu-controller FILE.fmu)")
     p.add_argument("--binary", action="store_true",
                    help="add a binary for this platform, compiled by gcc (default: C source "
@@ -45,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
     for option, path in outputs.items():
         if path is not None:
             files.check_output_file(option, path)
-    files.check_distinct(outputs, {"--gains": [args.gains]})
+    files.check_distinct(outputs, {"--controller-file": [args.controller_file]})
     for option in ("--control-period-s", "--mass-kg"):
         value = getattr(args, option[2:].replace("-", "_"))
         if value is not None:
@@ -58,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
                          f"{args.control_period_s!r}")
     from designer.fmu import export_fmu
 
-    spec = load_controller(args.gains)
+    spec = load_controller(args.controller_file)
     exported = export_fmu(spec, args.out, control_period_s=args.control_period_s,
                           mass_kg=args.mass_kg, binary=args.binary,
                           identifier=args.model_identifier, mapping_path=args.mapping,
@@ -71,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
              f"{' and a binary for this platform' if exported.has_binary else ' only'}); "
              f"fmpy.validation.validate_fmu: no problems")
     if exported.mapping_path is not None:
-        cli.echo(f"{exported.mapping_path}: its mapping (run it with --gains "
+        cli.echo(f"{exported.mapping_path}: its mapping (run it with --controller-file "
                  f"{exported.mapping_path} --fmu-controller {exported.path})")
     return EXIT_OK
 

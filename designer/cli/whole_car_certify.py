@@ -22,10 +22,10 @@ def run(args: argparse.Namespace, car, *, gamma2: float, delay_bound_s: float) -
     if args.delay_variation != "constant":
         raise InputError(f"--delay-variation {args.delay_variation}: the whole-car certificate "
                          f"is for a constant delay only")
-    gains_path = args.gains  # one FILE or None (designer.cli.certify checked)
+    gains_path = args.controller_file  # one FILE or None (designer.cli.certify checked)
     if args.json is not None:
         files.check_output_file("--json", args.json)
-        inputs = {o: [p] for o, p in (("--gains", gains_path), ("--vehicle", args.vehicle))
+        inputs = {o: [p] for o, p in (("--controller-file", gains_path), ("--vehicle", args.vehicle))
                   if p and os.path.exists(p)}
         files.check_distinct({"--json": args.json}, inputs)
     spec = load_controller(gains_path) if gains_path else paper_gains(args.paper or "state")

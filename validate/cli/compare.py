@@ -28,7 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controllers", default=None, metavar="LIST",
                    help=f"comma-separated built-ins ({BUILTIN_HELP}; default all of them) and "
                         f"controller files; the passive suspension is always the reference")
-    options.add_gains_argument(p)
+    options.add_controller_arguments(p)
     p.add_argument("--masses", default=None, metavar="KG,...",
                    help="sprung masses [kg] (default: the vehicle's range ends and nominal; "
                         "paper 256,320,384)")
@@ -84,7 +84,7 @@ def check_delays_within_bound(what: str, delays_s, vehicle) -> None:
 
 
 def _selection(args: argparse.Namespace) -> tuple[list[str], list[str]]:
-    """(built-in names, controller files) of --controllers and --gains."""
+    """(built-in names, controller files) of --controllers and --controller-file."""
     from validate.scenarios.compare import BUILTIN_CONTROLLERS
 
     if args.controllers is None:
@@ -94,7 +94,7 @@ def _selection(args: argparse.Namespace) -> tuple[list[str], list[str]]:
         if not all(items):
             raise InputError(f"--controllers: an empty item in {args.controllers!r}")
     names = [i for i in items if i in BUILTIN_CONTROLLERS]
-    paths = [i for i in items if i not in BUILTIN_CONTROLLERS] + list(args.gains)
+    paths = [i for i in items if i not in BUILTIN_CONTROLLERS] + list(args.controller_files)
     for path in paths:
         if not Path(path).exists():
             raise InputError(f"--controllers: {path!r} is neither a built-in ({BUILTIN_HELP}) "

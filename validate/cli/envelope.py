@@ -19,7 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="folder for the figures, JSON and markdown (default report/envelope); "
                         "built aside and swapped in when complete")
     options.add_vehicle_arguments(p)
-    options.add_gains_argument(p)
+    options.add_controller_arguments(p)
     p.add_argument("--gamma2", type=cli.number, default=DEFAULT_GAMMA2, metavar="G",
                    help=f"the GH2 level the gains are certified at (default {DEFAULT_GAMMA2:g}, "
                         f"the designer's)")

@@ -36,8 +36,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     options.add_vehicle_arguments(p)
     p.add_argument("--controller", choices=("state", "output", "all"), default=None,
                    help="the published gains to measure (default state; all: state and "
-                        "output); --gains adds files")
-    options.add_gains_argument(p)
+                        "output); --controller-file adds files")
+    options.add_controller_arguments(p)
     p.add_argument("--mass", type=cli.number, default=None, metavar="KG",
                    help="sprung mass (default the lightest of the vehicle's range, where the "
                         "H-inf norm is largest)")
@@ -173,7 +173,7 @@ def _checked_sweep(args: argparse.Namespace, chosen, vehicle_name: str, delay_bo
     swept = tuple(c for c in chosen if not c.is_passive)
     if not swept:
         raise InputError(f"validate frf has no controller on vehicle {vehicle_name!r}: give "
-                         f"--gains FILE, or --allow-foreign-gains for the paper's gains")
+                         f"--controller-file FILE, or --allow-foreign-gains for the paper's gains")
     delay_s = delay_bound_s if args.delay_ms is None else args.delay_ms * 1e-3
     if not (math.isfinite(delay_s) and delay_s >= 0):
         raise InputError(f"--delay-ms must be finite and >= 0, got {args.delay_ms!r}")

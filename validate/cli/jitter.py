@@ -1,4 +1,4 @@
-"""`validate jitter`: how much delay jitter a delayed controller takes (the user's --gains and
+"""`validate jitter`: how much delay jitter a delayed controller takes (the user's --controller-file and
 --python-controller, or the paper's designs), on both models: the RMS ratio to passive and the
 bump's peaks against the jitter's amplitude and rate, up to where the loop loses stability or
 a hard limit (validate.scenarios.jitter). Each point says whether it is inside the
@@ -21,7 +21,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="folder for the figure, JSON and markdown (default report/jitter); "
                         "built aside and swapped in when complete")
     options.add_vehicle_arguments(p)
-    options.add_gains_argument(p)
+    options.add_controller_arguments(p)
     p.add_argument("--reduced", action="store_true",
                    help="every controller at the ends of the mass range, a slow and a fast "
                         "sinusoid and random delay, amplitudes 0-8 delay bounds in steps of "
@@ -43,12 +43,12 @@ def controllers_from_args(args: argparse.Namespace, vehicle):
     """(the active controllers to sweep, the note every output carries or None): those of
     every command's "all" (options.controllers_from_args: the published designs, named state
     and output, on the paper's vehicle or on another with --allow-foreign-gains, and every
-    --gains and --python-controller, each named by its file); none is InputError naming what
+    --controller-file and --python-controller, each named by its file); none is InputError naming what
     to give."""
     swept = tuple(c for c in options.controllers_from_args(args, "all") if not c.is_passive)
     if not swept:
         raise InputError(f"validate jitter has no controller to sweep on vehicle "
-                         f"{vehicle.name!r}: give --gains FILE or --python-controller "
+                         f"{vehicle.name!r}: give --controller-file FILE or --python-controller "
                          f"PATH.py:Class, or pass --allow-foreign-gains to sweep the paper's "
                          f"published gains (designed for its Table 1 car; every output then "
                          f"says so)")

@@ -83,8 +83,9 @@ def add_scenario_arguments(p: argparse.ArgumentParser, *, default_timestep_s: fl
                    help="which built-in controllers to run: the published gains serve state and "
                         "output (default all for the paper's vehicle or with "
                         "--allow-foreign-gains, passive for another; state, output or all on "
-                        "another vehicle need --allow-foreign-gains or --gains FILE for it)")
-    add_gains_argument(p)
+                        "another vehicle need --allow-foreign-gains or --controller-file FILE "
+                        "for it)")
+    add_controller_arguments(p)
     p.add_argument("--tyre-damping-n-s-per-m", type=cli.number, default=None, metavar="CT",
                    help="tyre damping c_t [N s/m] (default: the vehicle's; Table 1: 0)")
     effects = add_effects_arguments(p)
@@ -169,17 +170,20 @@ def runner_from_args(args: argparse.Namespace):
     return runner
 
 
-def add_gains_argument(p: argparse.ArgumentParser) -> None:
-    """--gains FILE and --python-controller PATH.py:Class, repeatable: controllers as data
-    files, and as code the user names (a data file never runs code)."""
-    p.add_argument("--gains", action="append", default=[], metavar="FILE",
-                   help="a controller file (static gains or lti; repeatable): static "
-                        "gains take the place of the built-in of their feedback kind, others "
-                        "are added; each result is named by the file")
+def add_controller_arguments(p: argparse.ArgumentParser) -> None:
+    """--controller-file FILE and --python-controller PATH.py:Class, repeatable: controllers
+    as data files, and as code the user names (a data file never runs code). --gains is the
+    older spelling of --controller-file, kept so that existing scripts run."""
+    p.add_argument("--controller-file", "--gains", action="append", default=[], metavar="FILE",
+                   dest="controller_files",
+                   help="a controller file (static gains, lti, or an fmu mapping; repeatable; "
+                        "--gains is the older spelling): static gains take the place of the "
+                        "built-in of their feedback kind, others are added; each result is "
+                        "named by the file")
     add_python_controller_argument(p)
     p.add_argument("--fmu-controller", action="append", default=[], metavar="PATH.fmu",
                    help="allow the co-simulation FMU PATH.fmu to run as a controller, mapped "
-                        "by a --gains file of kind fmu that names it (repeatable). This runs "
+                        "by a --controller-file of kind fmu that names it (repeatable). This runs "
                         "the FMU's binary: name only FMUs you trust")
 
 
@@ -334,7 +338,7 @@ def effects_from_args(args: argparse.Namespace, car):
 def load_controller_files(paths: Sequence[str | Path], vehicle, *, allow_foreign: bool,
                           python: Sequence[str], fmus: Sequence[str]
                           ) -> list[tuple[object, str | None]]:
-    """Every --gains file (static, lti, or fmu mapping one of the FMUs of --fmu-controller
+    """Every --controller-file (static, lti, or fmu mapping one of the FMUs of --fmu-controller
     `fmus`), read and checked: scheduled vertices spanning the vehicle's design range,
     designed for this vehicle (or allowed, or recording none); then every
     --python-controller, loaded and checked whole; each with the note its tables must carry.
@@ -372,7 +376,7 @@ def fmu_controller_args(args: argparse.Namespace) -> list[str]:
 
 def controllers_from_args(args: argparse.Namespace, selection: str | None = None, *,
                           name_by_role: bool = False):
-    """The controllers of --controller (or `selection`) and of the --gains files, each with
+    """The controllers of --controller (or `selection`) and of the --controller-file files, each with
     its vehicle note. The published gains run on the paper's vehicle, and with
     --allow-foreign-gains on any other (noted as foreign in every table); the default is then
     all, else passive plus the files. --controller state|output|all that needs the published
@@ -388,7 +392,7 @@ def controllers_from_args(args: argparse.Namespace, selection: str | None = None
 
     vehicle = vehicle_from_args(args)
     allow = args.allow_foreign_gains
-    files_ = load_controller_files(args.gains, vehicle, allow_foreign=allow,
+    files_ = load_controller_files(args.controller_files, vehicle, allow_foreign=allow,
                                    python=python_controller_args(args),
                                    fmus=fmu_controller_args(args))
     notes = {id(spec): note for spec, note in files_}
@@ -412,10 +416,10 @@ def controllers_from_args(args: argparse.Namespace, selection: str | None = None
 
 def note_passive_only(args: argparse.Namespace, controllers, vehicle_name: str) -> None:
     """Say once on stderr when the default selection on another vehicle runs no active
-    controller (quiet when the user chose: --controller, --gains or --python-controller)."""
+    controller (quiet when the user chose: --controller, --controller-file or --python-controller)."""
     if getattr(args, "controller", None) is None and all(c.is_passive for c in controllers):
         cli.warn(f"validate: note: vehicle {vehicle_name!r} has no published gains: running the "
-                 f"passive suspension only (give --gains FILE designed for it, or "
+                 f"passive suspension only (give --controller-file FILE designed for it, or "
                  f"--allow-foreign-gains to run the paper's)")
 
 
@@ -682,7 +686,7 @@ def check_outputs(args: argparse.Namespace, writers: Sequence[Writer]) -> None:
 
 def input_files(args: argparse.Namespace) -> dict[str, list]:
     """The files a command reads, by option (outputs must differ from all of them)."""
-    inputs = {"--gains": list(getattr(args, "gains", [])),
+    inputs = {"--controller-file": list(getattr(args, "controller_files", [])),
               "--python-controller": [t.rpartition(":")[0] for t in python_controller_args(args)],
               "--fmu-controller": fmu_controller_args(args)}
     if getattr(args, "vehicle", None) and Path(args.vehicle).exists():

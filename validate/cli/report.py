@@ -22,7 +22,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="folder for figures, report.md and report.json (default report/); "
                         "built aside and swapped in when complete")
     options.add_vehicle_arguments(p)
-    options.add_gains_argument(p)
+    options.add_controller_arguments(p)
     p.add_argument("--reduced", action="store_true",
                    help="a short run for CI: 4 roads, delays 0, a fifth of the bound and the "
                         "bound (paper: 0/10/50 ms)")
@@ -80,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
     command = " ".join(["validate report", f"--out {args.out}",
                         *([f"--vehicle {args.vehicle}"] if args.vehicle else []),
                         *(["--allow-foreign-gains"] if args.allow_foreign_gains else []),
-                        *(f"--gains {g}" for g in args.gains),
+                        *(f"--controller-file {g}" for g in args.controller_files),
                         *(f"--python-controller {p}" for p in options.python_controller_args(args)),
                         *(f"--fmu-controller {f}" for f in options.fmu_controller_args(args)),
                         *(["--reduced"] if args.reduced else []),

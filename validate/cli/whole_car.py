@@ -58,13 +58,13 @@ def _effects(args: argparse.Namespace, car: WholeCar):
 
 
 def controllers_from_args(args: argparse.Namespace, car: WholeCar):
-    """The controllers of --controller and --gains for a whole car, each with the note its
+    """The controllers of --controller and --controller-file for a whole car, each with the note its
     tables must carry. The published gains are designed for the paper's corner: they run
     without a note on a car whose every corner is that corner (designer.vehicles.WholeCar.
     corners_are_paper), with --allow-foreign-gains on any other (noted as foreign; the default
     selection is then all), and --controller state|output|all that needs them on another car
     without the flag is refused in one line (the default is then passive plus the files). A
-    --gains file is checked against each distinct corner's quarter-car vehicle as the
+    --controller-file is checked against each distinct corner's quarter-car vehicle as the
     quarter-car commands check it (design range spanned, designed for it or allowed)."""
     from validate.sim.controllers import (
         Controller,
@@ -78,7 +78,7 @@ def controllers_from_args(args: argparse.Namespace, car: WholeCar):
     notes: dict[int, list[str]] = {}
     specs: list = []
     for v in car.corner_vehicles:
-        loaded = options.load_controller_files(getattr(args, "gains", []), v, allow_foreign=allow,
+        loaded = options.load_controller_files(getattr(args, "controller_files", []), v, allow_foreign=allow,
                                                python=options.python_controller_args(args),
                                                fmus=options.fmu_controller_args(args))
         if not specs:
