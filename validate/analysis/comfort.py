@@ -77,7 +77,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy import linalg, signal
+from scipy import linalg
 
 from suite.errors import InputError
 from suite.files import json_value
@@ -306,8 +306,10 @@ def _modal_steps(weighting: Weighting, timestep_s: float):
     return modal, tuple(steps)
 
 
-def _state_space(weighting: Weighting) -> signal.StateSpace:
-    """A cascade (series) state-space realisation of H, stage by stage."""
+def _state_space(weighting: Weighting) -> Any:
+    """A cascade (series) state-space realisation of H, stage by stage (a
+    scipy.signal.StateSpace)."""
+    from scipy import signal
     a = np.zeros((0, 0))
     b = np.zeros((0, 1))
     c = np.zeros((1, 0))
@@ -354,6 +356,10 @@ def weight(acceleration_m_per_s2: np.ndarray, timestep_s: float,
     The analog filter H of `weighting` is simulated exactly for the input that is linear
     between samples, starting at rest at t_0 (module docstring). Non-finite samples, fewer
     than 2 samples or a time step that is not finite and > 0 are an InputError."""
+    # scipy.signal is imported here, where it runs: importing it costs ~0.75 s of CPU (its
+    # docstrings are parsed), which every process that never weights a record would pay.
+    from scipy import signal
+
     a, dt = _check_record(acceleration_m_per_s2, timestep_s)
     if _modal(weighting) is None:
         t = np.arange(a.size) * dt

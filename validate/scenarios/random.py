@@ -59,7 +59,6 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
-from scipy.signal import periodogram
 
 from designer.parameters import GRAVITY_M_PER_S2, PAPER_CAR, QuarterCar
 from designer.vehicles import PAPER_VEHICLE_NAME, ScenarioDefaults
@@ -564,6 +563,8 @@ def _run_random(scenario: RandomScenario, *, chunk_sims: int,
                         bt.sprung_accel_m_per_s2[j, :i0 + n_window], dt, WK,
                         discard_s=i0 * dt).a_w_m_per_s2
                 if sim.case in psd_cases:
+                    from scipy.signal import periodogram  # here: ~0.75 s of CPU to import
+
                     psd_freq, p = periodogram(bt.sprung_accel_m_per_s2[j, win], fs=1.0 / dt,
                                               window="boxcar", detrend=False,
                                               scaling="density")

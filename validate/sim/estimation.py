@@ -99,7 +99,6 @@ from numbers import Real
 from typing import Protocol, runtime_checkable
 
 import numpy as np
-from scipy.signal import butter, sosfilt_zi
 
 from designer.parameters import GRAVITY_M_PER_S2, PAPER_MASS_RANGE, MassRange
 from validate.errors import ScenarioError
@@ -274,6 +273,8 @@ class RLSTracker:
 
     def __init__(self, spec: RLSMassEstimator, *, nsim: int, period_s: float, ks: np.ndarray,
                  cs: np.ndarray, initial_mass_kg: np.ndarray) -> None:
+        from scipy.signal import butter, sosfilt_zi  # here: ~0.75 s of CPU to import
+
         sos = butter(BAND_ORDER, spec.band_hz, btype="bandpass", fs=1.0 / period_s, output="sos")
         self._sos = [tuple(float(v) for v in row) for row in sos]
         # per section, the state (2,) of the steady state for a unit constant input
