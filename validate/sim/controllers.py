@@ -365,8 +365,13 @@ class ControlLaw:
 
     def command(self, k: int, t_s: float, x: np.ndarray) -> np.ndarray:
         """The commands u_k (nsim,) for the states x_k (nsim, 4) at step k, time t_s."""
-        if self._every_step and self._order == 0 and not self._python:
-            return np.einsum("ij,ij->i", self._D, x)
+        if self._every_step and not self._python:  # every simulation updates: nothing held
+            if not self._order:
+                return np.einsum("ij,ij->i", self._D, x)
+            u = np.einsum("ij,ij->i", self._C, self._xc) + np.einsum("ij,ij->i", self._D, x)
+            self._xc = (np.einsum("ijl,il->ij", self._A, self._xc)
+                        + np.einsum("ijl,il->ij", self._B, x))
+            return u
         update = (k % self._period) == 0
         u = self._held.copy()
         if self._order:
