@@ -36,16 +36,14 @@ def scenario_from_args(args: argparse.Namespace):
 
     vehicle = options.vehicle_from_args(args)
     timestep_s = options.timestep_from_args(args)
-    delay_s, delay_profile = options.delay_profile_from_args(args, timestep_s)
     speed = None if args.speed_kmh is None else kmh_to_m_per_s(args.speed_kmh)
     return bump_scenario(
-        vehicle, options.controllers_from_args(args), mass_kg=args.mass, delay_s=delay_s,
+        vehicle, options.controllers_from_args(args), mass_kg=args.mass,
         timestep_s=timestep_s, bump_height_m=args.bump_height_m,
         bump_length_m=args.bump_length_m, speed_m_per_s=speed,
         tyre_damping_n_s_per_m=args.tyre_damping_n_s_per_m,
         effects=options.effects_options(args, vehicle),
-        estimated_mass_kg=args.estimated_mass_kg, delay_profile=delay_profile,
-        mass_estimator=args.mass_estimator, load_events=options.load_events_from_args(args),
+        **options.loop_from_args(args, timestep_s),
         allow_mass_outside_range=args.allow_mass_outside_range, names=options.names(args),
         warn=options.warn)
 

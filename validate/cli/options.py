@@ -570,6 +570,16 @@ def delay_profile_from_args(args: argparse.Namespace, timestep_s: float):
     return profile.upper_delay_s, profile
 
 
+def loop_from_args(args: argparse.Namespace, timestep_s: float) -> dict[str, Any]:
+    """The keywords of the quarter car's scenario factories (bump, random) for its delay and
+    the loop beyond the paper's (validate.sim.loop): one place, so that an extension's option
+    reaches every command that has it."""
+    delay_s, delay_profile = delay_profile_from_args(args, timestep_s)
+    return dict(delay_s=delay_s, delay_profile=delay_profile,
+                estimated_mass_kg=args.estimated_mass_kg, mass_estimator=args.mass_estimator,
+                load_events=load_events_from_args(args))
+
+
 def load_events_from_args(args: argparse.Namespace):
     """The LoadEvents of every --load-event SPEC (the syntax and each number checked here,
     naming the SPEC; their place in the run by the scenario factory, `load_event_names`)."""

@@ -41,3 +41,21 @@ def wrap(text: str, *, indent: str = "", width: int = TERMINAL_WIDTH) -> list[st
     """A sentence as lines of at most `width` columns (continuations indented twice)."""
     return textwrap.wrap(text, width=width, initial_indent=indent,
                          subsequent_indent=indent + "  ", break_on_hyphens=False) or [indent]
+
+
+def extension_descriptions(extensions, *, delay_profile_note: str,
+                           constant_profile: bool) -> list[str]:
+    """What a run adds to the paper's loop (validate.sim.loop.LoopExtensions), one sentence per
+    extension, for the terminal and the recording alike: the one place a new extension says
+    what it does. `constant_profile`: describe a constant delay profile too (the terminal
+    gives a constant delay as tau instead)."""
+    out = []
+    profile = extensions.delay_profile
+    if profile is not None and (constant_profile or not profile.is_constant):
+        out.append(f"delay profile: {profile.describe()} ({delay_profile_note})")
+    if extensions.mass_estimator is not None:
+        out.append(f"K(alpha) scheduled on an online estimate: "
+                   f"{extensions.mass_estimator.describe()}")
+    if extensions.load_events:
+        out.append("load events: " + "; ".join(e.describe() for e in extensions.load_events))
+    return out

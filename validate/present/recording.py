@@ -43,7 +43,7 @@ import rerun.blueprint as rrb
 
 from suite import files
 from validate.analysis.paper_tables import QUANTITIES
-from validate.present.formats import event_names, relative
+from validate.present.formats import event_names, extension_descriptions, relative
 from validate.present.text import REFERENCE_LABELS, estimation_text, frozen_time_text
 from validate.scenarios.bump import BumpResult
 from validate.scenarios.random import RandomResult
@@ -569,16 +569,9 @@ def _label_markdown(s) -> list[str]:
 
 def _extension_markdown(s) -> list[str]:
     """The scenario's delay profile, estimator and load events (validate.sim.loop), if any."""
-    lines = []
-    ext = s.extensions
-    if ext.delay_profile is not None:
-        lines.append(f"- delay profile: {ext.delay_profile.describe()} (panel 'applied delay': the "
-                     f"age of the command the actuator applies)")
-    if ext.mass_estimator is not None:
-        lines.append(f"- K(alpha) scheduled on an online estimate: {ext.mass_estimator.describe()}")
-    if ext.load_events:
-        lines.append("- load events: " + "; ".join(e.describe() for e in ext.load_events))
-    return lines
+    note = "panel 'applied delay': the age of the command the actuator applies"
+    return ["- " + d for d in extension_descriptions(s.extensions, delay_profile_note=note,
+                                                      constant_profile=True)]
 
 
 def _loop_markdown(mujoco, linear, frozen_time, s) -> list[str]:

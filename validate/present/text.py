@@ -9,7 +9,7 @@ from validate.analysis.comfort import CREST_FACTOR_LIMIT, MTVV_RATIO_LIMIT, VDV_
 from validate.analysis.events import Events
 from validate.analysis.metrics import PAPER_RELATIVE_TOLERANCE, Metrics, ModelComparison
 from validate.analysis.paper_tables import QUANTITIES
-from validate.present.formats import event_names, relative, wrap
+from validate.present.formats import event_names, extension_descriptions, relative, wrap
 from validate.scenarios.bump import BumpResult
 from validate.scenarios.compare import CompareResult
 from validate.scenarios.envelope import EnvelopeResult
@@ -141,14 +141,10 @@ def _delay_text(s) -> str:
 def extension_lines(s) -> list[str]:
     """What a scenario runs beyond the paper's loop (validate.sim.loop), and the label
     'outside the certificate: <reason>' whenever the scenario has one; [] for the paper's."""
-    lines: list[str] = []
-    if s.extensions.delay_profile is not None and not s.extensions.delay_profile.is_constant:
-        lines += wrap(f"delay profile: {s.extensions.delay_profile.describe()} (the actuator applies the "
-                      f"newest command that has arrived; the run is named by {_naming_delay_ms(s)} ms)")
-    if s.extensions.mass_estimator is not None:
-        lines += wrap(f"K(alpha) scheduled on an online estimate: {s.extensions.mass_estimator.describe()}")
-    if s.extensions.load_events:
-        lines += wrap("load events: " + "; ".join(e.describe() for e in s.extensions.load_events))
+    note = (f"the actuator applies the newest command that has arrived; the run is named by "
+            f"{_naming_delay_ms(s)} ms")
+    lines = [line for d in extension_descriptions(s.extensions, delay_profile_note=note,
+                                                  constant_profile=False) for line in wrap(d)]
     if s.outside_certificate:
         lines += wrap(f"outside the certificate: {s.outside_certificate}")
     return lines
