@@ -222,13 +222,17 @@ def test_a_full_disk_after_the_work_is_exit_3_with_no_partial_file(full_disk_dir
 def test_a_folder_removed_during_the_work_is_exit_3(tmp_path):
     out = tmp_path / "out"
     out.mkdir()
-    # passive only: its 30000 steps on both models leave time to remove the folder mid-run
+    # a coarse passive bump, held (SIGSTOP) while the folder is removed mid-run: however fast
+    # the run, the folder is gone before it writes
     proc = subprocess.Popen([str(BIN / "validate"), "bump", "--mass", "256", "--controller",
-                             "passive", "--no-recording", "--json", str(out / "r.json")],
+                             "passive", "--timestep-s", "1e-3", "--no-recording", "--json",
+                             str(out / "r.json")],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     first = proc.stderr.readline()  # the first progress line: the simulation has started
+    proc.send_signal(signal.SIGSTOP)
     assert "passive" in first, first
     shutil.rmtree(out)
+    proc.send_signal(signal.SIGCONT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == EXIT_WRITE_FAILED, err
     assert "could not write" in err and "Traceback" not in err
