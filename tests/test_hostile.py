@@ -230,9 +230,11 @@ def test_a_folder_removed_during_the_work_is_exit_3(tmp_path):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     first = proc.stderr.readline()  # the first progress line: the simulation has started
     proc.send_signal(signal.SIGSTOP)
-    assert "passive" in first, first
-    shutil.rmtree(out)
-    proc.send_signal(signal.SIGCONT)
+    try:
+        assert "passive" in first, first
+        shutil.rmtree(out)
+    finally:
+        proc.send_signal(signal.SIGCONT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == EXIT_WRITE_FAILED, err
     assert "could not write" in err and "Traceback" not in err
