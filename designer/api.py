@@ -46,8 +46,8 @@ __all__ = ["certify", "design", "exact_analysis", "load_vehicle", "preset_names"
            "Gains", "LTIController", "PythonController", "paper_gains", "load_controller",
            "save_controller", "lti_from_control", "python_controller"]
 
-SPECS = (Gains, LTIController, PythonController)
-VEHICLE_LIKE = "a preset name, the path of a vehicle file or a designer.Vehicle"
+_SPECS = (Gains, LTIController, PythonController)
+_VEHICLE_LIKE = "a preset name, the path of a vehicle file or a designer.Vehicle"
 
 
 def vehicle_of(value: Any, *, keyword: str = "vehicle",
@@ -60,7 +60,7 @@ def vehicle_of(value: Any, *, keyword: str = "vehicle",
     if value is None:
         return _vehicles.load_vehicle(None)
     if not checks.is_path(value):
-        raise error(f"{keyword} must be {VEHICLE_LIKE}, or None, got {checks.show(value)}")
+        raise error(f"{keyword} must be {_VEHICLE_LIKE}, or None, got {checks.show(value)}")
     text = checks.path(keyword, value, error=error)
     text = os.fspath(text)
     is_preset_file = ("/" not in text and "\\" not in text and not text.startswith(".")
@@ -71,9 +71,9 @@ def vehicle_of(value: Any, *, keyword: str = "vehicle",
     return _vehicles.load_vehicle(text)
 
 
-def spec_of(value: Any, *, keyword: str, kinds: tuple[type, ...] = SPECS,
-            what: str = "a controller object (Gains, LTIController, PythonController) or the "
-                        "path of a controller file") -> Any:
+def _spec_of(value: Any, *, keyword: str, kinds: tuple[type, ...] = _SPECS,
+             what: str = "a controller object (Gains, LTIController, PythonController) or the "
+                         "path of a controller file") -> Any:
     """A controller spec given as an object of `kinds` or the path of a file (loaded and
     checked whole); GainsFileError naming `keyword` otherwise."""
     if isinstance(value, kinds):
@@ -134,7 +134,7 @@ def gamma2_of(value: Any, *, error: type[InputError] = ParameterError) -> float:
     return gamma2
 
 
-def delay_bound_of(value: Any, v: Vehicle) -> float:
+def _delay_bound_of(value: Any, v: Vehicle) -> float:
     """A delay bound [s] given for vehicle `v` (None: its own), within the vehicle's cap
     (designer.vehicles.check_delay_bound), or ParameterError naming "delay_bound_s"."""
     if value is None:
@@ -207,9 +207,9 @@ def certify(gains: Gains | str | os.PathLike, *, vehicle: str | os.PathLike | Ve
         return _certify_whole_car(gains, whole, gamma2=gamma2, delay_bound_s=delay_bound_s,
                                   allow=allow, constant=variation.kind == CONSTANT)
     v = vehicle_of(vehicle)
-    delay_bound_s = delay_bound_of(delay_bound_s, v)
-    spec = spec_of(gains, keyword="gains",
-                   what="a designer.Gains or the path of a gains file")
+    delay_bound_s = _delay_bound_of(delay_bound_s, v)
+    spec = _spec_of(gains, keyword="gains",
+                    what="a designer.Gains or the path of a gains file")
     if not isinstance(spec, Gains):
         raise ParameterError(f"gains {spec.name!r} is a {spec.kind} controller: the LMI "
                              f"certificate of (31)-(40) is for static gains K(alpha) only "
@@ -247,8 +247,8 @@ def _certify_whole_car(gains: Any, car: _vehicles.WholeCar, *, gamma2: float,
         raise ParameterError("delay_variation: the whole-car certificate is for a constant "
                              "delay only")
     corner = car.corner_vehicles[0]
-    tau = delay_bound_of(delay_bound_s, corner)
-    spec = spec_of(gains, keyword="gains", what="a designer.Gains or the path of a gains file")
+    tau = _delay_bound_of(delay_bound_s, corner)
+    spec = _spec_of(gains, keyword="gains", what="a designer.Gains or the path of a gains file")
     if not isinstance(spec, Gains):
         raise ParameterError(f"gains {spec.name!r} is a {spec.kind} controller: the whole-car "
                              f"certificate is for static corner gains K(alpha) only")
@@ -285,8 +285,8 @@ def exact_analysis(controller: Any, *, vehicle: str | os.PathLike | Vehicle | No
     """
     checks.optional_number("delay_bound_s", delay_bound_s, positive=True, error=ParameterError)
     v = vehicle_of(vehicle)
-    delay_bound_s = delay_bound_of(delay_bound_s, v)
-    spec = spec_of(controller, keyword="controller")
+    delay_bound_s = _delay_bound_of(delay_bound_s, v)
+    spec = _spec_of(controller, keyword="controller")
     return exact_grid_of(spec, v.car, v.mass_range, delay_bound_s)
 
 

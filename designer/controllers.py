@@ -61,7 +61,7 @@ from designer.parameters import N_STATES
 from suite import files
 from suite.errors import EXIT_CONTROLLER_FAILED, ControllerError, InputError
 
-KINDS = ("static", "lti", "python", "fmu")  # "python" only to refuse it by name
+_KINDS = ("static", "lti", "python", "fmu")  # "python" only to refuse it by name
 
 
 @dataclass(frozen=True)
@@ -104,8 +104,8 @@ def _matrix(value: Any, where: str, *, rows: int | None = None, cols: int | None
 
 def _state_space(data: dict, where: str, *, inputs: int) -> StateSpace:
     D = files.matrix(data["D"], f"{where} D", rows=1, cols=inputs)
-    if isinstance(data["A"], list) and len(data["A"]) > MAX_LTI_ORDER:
-        raise InputError(f"{where} A has {len(data['A'])} rows: over the cap of {MAX_LTI_ORDER} "
+    if isinstance(data["A"], list) and len(data["A"]) > _MAX_LTI_ORDER:
+        raise InputError(f"{where} A has {len(data['A'])} rows: over the cap of {_MAX_LTI_ORDER} "
                          f"controller states")
     A = _matrix(data["A"], f"{where} A")
     n = A.shape[0]
@@ -122,7 +122,7 @@ MAX_CONTROL_PERIOD_S = 1.0
 # The largest lti controller the suite runs: synthesised suspension controllers have the
 # plant's 4 states plus their weights' (tens at most); a 300-state controller under the 1 MiB
 # file cap would take minutes per bump on both models.
-MAX_LTI_ORDER = 64
+_MAX_LTI_ORDER = 64
 
 
 @dataclass(frozen=True)
@@ -148,9 +148,9 @@ class LTIController:
             raise GainsFileError(f"systems must be a non-empty tuple of StateSpace, got "
                                  f"{self.systems!r}")
         object.__setattr__(self, "systems", tuple(self.systems))
-        if self.systems[0].order > MAX_LTI_ORDER:
+        if self.systems[0].order > _MAX_LTI_ORDER:
             raise GainsFileError(f"controller {self.name!r} has {self.systems[0].order} states, "
-                                 f"over the cap of {MAX_LTI_ORDER} (the work per step grows as "
+                                 f"over the cap of {_MAX_LTI_ORDER} (the work per step grows as "
                                  f"the square of the order; reduce it, e.g. by balanced "
                                  f"truncation)")
         try:
@@ -218,7 +218,7 @@ class LTIController:
 
 # What the suite calls on a Python controller object: reset() before a run, step(t_s, y) -> u [N]
 # once per control period.
-PYTHON_METHODS = ("reset", "step")
+_PYTHON_METHODS = ("reset", "step")
 
 
 def _load_module(path: Path, *, where: str):
@@ -231,7 +231,7 @@ def _load_module(path: Path, *, where: str):
     module = importlib.util.module_from_spec(loader)
     sys.modules[module_name] = module  # as importlib's recipe does (dataclasses look it up)
     try:
-        _within_budget(loader.loader.exec_module, (module,), PYTHON_LOAD_BUDGET_S, where,
+        _within_budget(loader.loader.exec_module, (module,), _PYTHON_LOAD_BUDGET_S, where,
                        "running the file")
     except KeyboardInterrupt:
         raise
@@ -270,7 +270,7 @@ class FileClass:
         module = _LOADED.get((self.path, self.sha256))
         if module is None:  # first use in this process: the file must be the one named
             data = files.read_bytes(self.path, what=f"{where}: file",
-                                    max_bytes=MAX_PYTHON_FILE_BYTES)
+                                    max_bytes=_MAX_PYTHON_FILE_BYTES)
             if hashlib.sha256(data).hexdigest() != self.sha256:
                 raise PythonLoadError(f"{where}: the file changed since it was named")
             module = _LOADED[(self.path, self.sha256)] = _load_module(Path(self.path),
@@ -292,12 +292,12 @@ class FileClass:
 # per process, and every class named in it comes from that one run.
 _LOADED: dict[tuple[str, str], Any] = {}
 # A controller's source is code, not data, but it is still read whole before it runs.
-MAX_PYTHON_FILE_BYTES = 1 << 20
+_MAX_PYTHON_FILE_BYTES = 1 << 20
 
 
 def _construct(cls: type, where: str) -> Any:
     try:
-        return _within_budget(cls, (), PYTHON_LOAD_BUDGET_S, where, f"{cls.__name__}()")
+        return _within_budget(cls, (), _PYTHON_LOAD_BUDGET_S, where, f"{cls.__name__}()")
     except KeyboardInterrupt:
         raise
     except _Overran as exc:
@@ -368,16 +368,16 @@ class PythonController:
                 "code": self.factory.describe(), "C_y": self.C_y.tolist()}
 
 
-# A step() or reset() that uses more CPU time than this, or waits PYTHON_WAIT_FACTOR times as
+# A step() or reset() that uses more CPU time than this, or waits _PYTHON_WAIT_FACTOR times as
 # long in wall time (a sleep, a lock), is stopped: in the main thread by a watchdog, in any
 # other thread (a Dask worker's) when it returns. A quarter-car step is microseconds; a second
 # of CPU is a hang, not a slow controller. CPU time, not wall time, is the budget because on a
 # loaded machine (load 16 on 2 cores, measured) a step's wall time passed 1 s while it waited
 # for a core.
 PYTHON_STEP_BUDGET_S = 1.0
-PYTHON_WAIT_FACTOR = 5.0
+_PYTHON_WAIT_FACTOR = 5.0
 # Loading the file and building the object may import heavy libraries (a network's weights).
-PYTHON_LOAD_BUDGET_S = 60.0
+_PYTHON_LOAD_BUDGET_S = 60.0
 
 
 class _Overran(BaseException):
@@ -393,7 +393,7 @@ def _overrun_text(cpu_budget_s: float, *, by_cpu: bool) -> str:
     """Which budget a call overran, as the messages state it."""
     if by_cpu:
         return f"used its budget of {cpu_budget_s:g} s of CPU time"
-    return f"did not return within {PYTHON_WAIT_FACTOR * cpu_budget_s:g} s"
+    return f"did not return within {_PYTHON_WAIT_FACTOR * cpu_budget_s:g} s"
 
 
 # Where a call is made, as text or as a function giving it (built only for an error message).
@@ -421,7 +421,7 @@ _REAL_OS_EXIT = os._exit
 
 class _Watchdog:
     """Stops a call in the main thread that runs past its budget (CPU time of the main thread,
-    or PYTHON_WAIT_FACTOR times it in wall time): a daemon thread polls both and sends SIGALRM
+    or _PYTHON_WAIT_FACTOR times it in wall time): a daemon thread polls both and sends SIGALRM
     to the main thread (again every poll while it is late), whose handler raises _Overran
     into the call. A call that still has not returned HARD_STOP_S
     after its deadline (it swallows the exception, or sits in one long C call) ends the
@@ -453,7 +453,7 @@ class _Watchdog:
         self.armed += 1
         self.cpu_deadline = (None if self._cpu_clock is None
                              else time.clock_gettime(self._cpu_clock) + seconds)
-        self.deadline = time.monotonic() + PYTHON_WAIT_FACTOR * seconds
+        self.deadline = time.monotonic() + _PYTHON_WAIT_FACTOR * seconds
 
     def disarm(self) -> None:
         self.deadline = None
@@ -525,7 +525,7 @@ def _within_budget(call: Any, args: tuple, seconds: float, where: Where, method:
         value = call(*args)
         if time.thread_time() - start_cpu > seconds:
             raise _Overran(_overrun_text(seconds, by_cpu=True))
-        if time.monotonic() - start > PYTHON_WAIT_FACTOR * seconds:
+        if time.monotonic() - start > _PYTHON_WAIT_FACTOR * seconds:
             raise _Overran(_overrun_text(seconds, by_cpu=False))
         return value
     _WATCHDOG.arm(seconds, where, method)
@@ -592,7 +592,7 @@ def _class_of(obj: Any) -> type:
 
 def _check_methods(obj: Any, where: str) -> None:
     cls = _class_of(obj)
-    for method in PYTHON_METHODS:
+    for method in _PYTHON_METHODS:
         if not callable(getattr(cls, method, None)):
             raise PythonLoadError(f"{where}: {cls.__name__} has no {method}() method (a Python "
                                   f"controller has reset() and step(t_s, y) -> u)")
@@ -636,7 +636,7 @@ def python_controller_from_arg(text: str) -> PythonController:
     if not sep or not path_text.endswith(".py") or not class_name.isidentifier():
         raise PythonLoadError(f"{where}: give PATH.py:Class (a class defined in a Python file)")
     path = Path(path_text).resolve()
-    data = files.read_bytes(path, what=f"{where}: file", max_bytes=MAX_PYTHON_FILE_BYTES)
+    data = files.read_bytes(path, what=f"{where}: file", max_bytes=_MAX_PYTHON_FILE_BYTES)
     factory = FileClass(str(path), class_name, hashlib.sha256(data).hexdigest())
     cls = factory.load_class()
     _check_methods(cls, where)
@@ -723,7 +723,7 @@ class FMUController(PythonController):
         return out
 
 
-FMU_MAPPING_KEYS = ("kind", "name", "fmu", "C_y", "inputs", "output", "control_period_s",
+_FMU_MAPPING_KEYS = ("kind", "name", "fmu", "C_y", "inputs", "output", "control_period_s",
                     "scheduling_parameter", "vehicle", "provenance", "source")
 
 
@@ -741,10 +741,10 @@ def fmu_controller(fmu: str | os.PathLike, mapping: dict[str, Any], *,
     if not isinstance(mapping, dict):
         raise InputError(f"{where}: the mapping must be a JSON object, got "
                          f"{type(mapping).__name__}")
-    unknown = sorted(set(mapping) - set(FMU_MAPPING_KEYS))
+    unknown = sorted(set(mapping) - set(_FMU_MAPPING_KEYS))
     if unknown:
         raise InputError(f"{where}: unknown key(s) {', '.join(map(repr, unknown))} of an fmu "
-                         f"controller (keys: {', '.join(FMU_MAPPING_KEYS)})")
+                         f"controller (keys: {', '.join(_FMU_MAPPING_KEYS)})")
     missing = [k for k in ("C_y", "inputs", "output") if k not in mapping]
     if missing:
         raise InputError(f"{where}: missing key(s) {', '.join(missing)} of an fmu controller")
@@ -810,14 +810,14 @@ def _same_file(a: str | os.PathLike, b: str | os.PathLike) -> bool:
 ControllerSpec = Gains | LTIController | PythonController
 
 
-def controller_from_dict(data: Any, *, source: str, default_name: str) -> ControllerSpec:
+def _controller_from_dict(data: Any, *, source: str, default_name: str) -> ControllerSpec:
     """A controller of any kind from a parsed file; GainsFileError naming `source` and the
     field for anything wrong."""
     if not isinstance(data, dict):
         raise GainsFileError(f"{source}: top level must be a JSON object, got {type(data).__name__}")
     kind = data.get("kind", "static")
-    if kind not in KINDS:
-        raise GainsFileError(f"{source}: kind must be one of {', '.join(KINDS)}, got {kind!r}")
+    if kind not in _KINDS:
+        raise GainsFileError(f"{source}: kind must be one of {', '.join(_KINDS)}, got {kind!r}")
     if kind == "static":
         return gains_from_dict({k: v for k, v in data.items() if k != "kind"}, source=source,
                                default_name=default_name)
@@ -923,7 +923,7 @@ def load_controller(path: str | os.PathLike, *, fmus: Sequence[str | os.PathLike
             raise
         except InputError as exc:
             raise GainsFileError(str(exc)) from None
-    return controller_from_dict(data, source=source, default_name=Path(path).stem)
+    return _controller_from_dict(data, source=source, default_name=Path(path).stem)
 
 
 def save_controller(controller: ControllerSpec, path: str | os.PathLike) -> None:

@@ -170,7 +170,7 @@ def discrete_law(spec: Any, *, control_period_s: float | None = None,
                        period, spec.C_y, spec.name, default)
 
 
-def model_identifier(name: str) -> str:
+def _model_identifier(name: str) -> str:
     """A C identifier from a controller name (the FMU's modelIdentifier and file names)."""
     ident = re.sub(r"[^A-Za-z0-9_]+", "_", name).strip("_")[:48] or "controller"
     return ident if ident[0].isalpha() else "c_" + ident
@@ -806,7 +806,7 @@ def export_fmu(spec: Any, path: str | os.PathLike, *, control_period_s: float | 
     (InputError listing the problems: an exporter bug, never a partial file); each file is
     written atomically (suite.files.write_bytes) and only the paths given are written."""
     law = discrete_law(spec, control_period_s=control_period_s, mass_kg=mass_kg)
-    ident = identifier or model_identifier(law.name)
+    ident = identifier or _model_identifier(law.name)
     if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,63}", ident):
         raise InputError(f"model identifier {ident!r} must be a C identifier (letters, digits "
                          f"and _, at most 64)")

@@ -324,7 +324,7 @@ def scaled_number(value: Any, where: str, key: str, **kwargs: bool) -> float:
     return check_bounds(where, key, files.number(value, where, **kwargs))
 
 
-def boolean(value: Any, where: str) -> bool:
+def _boolean(value: Any, where: str) -> bool:
     """A TOML boolean, or InputError naming `where`."""
     if not isinstance(value, bool):
         raise InputError(f"{where} must be true or false, got {value!r}")
@@ -343,7 +343,7 @@ def read_extras(data: dict, source: str) -> dict[str, Any]:
     where = f"{source} [effects]"
     eff = read_table(data, "effects", source, required=False)
     unknown_keys(where, set(eff), set(EFFECT_KEYS))
-    effects = {k: boolean(v, f"{where} {k}") for k, v in eff.items()}
+    effects = {k: _boolean(v, f"{where} {k}") for k, v in eff.items()}
     for key, needs in _EFFECT_NEEDS:
         if effects.get(key) and getattr(actuator, needs) is None:
             raise InputError(f"{where} {key} = true needs [actuator] {needs}")
