@@ -14,7 +14,7 @@ excluded by one warm-up evaluation per problem) for four kinds of gains on the p
 - baselines on the published state gains, in the same run: `clarabel_reused` (the same
   compiled DPP problem solved by Clarabel instead of designer.ipm) and `rebuilt_each_time` (a
   fresh cvxpy build and compilation of the same LMIs for every evaluation, solved by
-  Clarabel, the cost without DPP reuse; REBUILD_REPEATS evaluations).
+  Clarabel, the cost without DPP reuse; _REBUILD_REPEATS evaluations).
 
 Then the throughput of `processes` worker processes (one per core), each with its own
 problem, on the published state gains: wall time / evaluations.
@@ -35,9 +35,9 @@ from typing import Any
 import numpy as np
 
 # Entry-wise relative perturbation of the "feasible-looking" random gains.
-RANDOM_PERTURBATION = 0.10
+_RANDOM_PERTURBATION = 0.10
 # Evaluations of the rebuild baseline (each ~0.1 s: build and compile dominate).
-REBUILD_REPEATS = 5
+_REBUILD_REPEATS = 5
 
 
 def _stats(times_s: list[float], statuses: list[str], cpu_s: list[float]) -> dict[str, Any]:
@@ -161,7 +161,7 @@ def run_bench(*, repeats: int = 30, seed: int = 0, processes: int = 2,
         return found
 
     out["categories"]["random_feasible_looking"] = _time(state.evaluate, draw(
-        lambda: K0 * (1 + RANDOM_PERTURBATION * rng.standard_normal(K0.shape)),
+        lambda: K0 * (1 + _RANDOM_PERTURBATION * rng.standard_normal(K0.shape)),
         lambda m: m > tau_bar))
     out["categories"]["unstable"] = _time(state.evaluate, draw(
         lambda: rng.uniform(-1e4, 1e4, K0.shape), lambda m: m <= tau_bar))
@@ -176,7 +176,7 @@ def run_bench(*, repeats: int = 30, seed: int = 0, processes: int = 2,
     out["categories"]["clarabel_reused"] = _time(reused.evaluate, [K0] * repeats)
     # build and compile inside the timed call
     out["categories"]["rebuilt_each_time"] = _time(lambda K: clarabel_problem().evaluate(K),
-                                                   [K0] * min(REBUILD_REPEATS, repeats))
+                                                   [K0] * min(_REBUILD_REPEATS, repeats))
     out["median_ms"] = out["categories"]["paper_state"]["median_ms"]
     out["solver"] = state.solver
     if processes > 0:

@@ -23,10 +23,10 @@ from suite.cluster import TaskRunner, call
 # Chunks per worker and batch: many small chunks balance the very uneven solve times
 # (pre-screened gains ~0 ms, certified ~45 ms, LMI-infeasible ~125 ms: two SDPs) across the
 # workers before the batch's barrier; a task costs well under 1 ms of overhead in a pool.
-CHUNKS_PER_WORKER = 16
+_CHUNKS_PER_WORKER = 16
 # The evaluator's cache (elites, clones) holds at most this many results, ~0.3 kB each: a
 # 50-run paper-sized GA (1.2 million evaluations) would otherwise keep ~0.4 GB.
-MAX_CACHED_EVALUATIONS = 200_000
+_MAX_CACHED_EVALUATIONS = 200_000
 @dataclass(frozen=True)
 class Evaluations:
     """Certificate results of a batch of M gains: is_feasible (M,) bool, gamma1 (M,)
@@ -98,8 +98,8 @@ class ProblemSpec:
                                   delay_bound_s=self.delay_bound_s, gamma2=self.gamma2)
 
 
-def evaluate_rows(problem: Problem, gains: np.ndarray, *, n_vertices: int,
-                  n_measurements: int) -> np.ndarray:
+def _evaluate_rows(problem: Problem, gains: np.ndarray, *, n_vertices: int,
+                   n_measurements: int) -> np.ndarray:
     """Evaluate gains (M, N*n) -> rows (M, 3) of [is_feasible, gamma1, beta]."""
     rows = np.empty((gains.shape[0], 3))
     for i, flat in enumerate(gains):
@@ -108,7 +108,7 @@ def evaluate_rows(problem: Problem, gains: np.ndarray, *, n_vertices: int,
     return rows
 
 
-def certificate_dict(problem: Problem, K: np.ndarray) -> dict[str, Any]:
+def _certificate_dict(problem: Problem, K: np.ndarray) -> dict[str, Any]:
     """The certificate of gains K (N, n) in its own JSON form (`Certificate.to_json_dict`:
     "certified", "gamma1", "beta", "status", "numpy_margin", ...)."""
     return problem.evaluate(np.asarray(K, dtype=float)).to_json_dict()
@@ -127,15 +127,15 @@ def _problem_for(factory: ProblemFactory) -> Problem:
     return problem
 
 
-def certificate_for(factory: ProblemFactory, K: np.ndarray) -> dict[str, Any]:
+def _certificate_for(factory: ProblemFactory, K: np.ndarray) -> dict[str, Any]:
     """Task for a cluster: the full certificate of K on this worker's problem."""
-    return certificate_dict(_problem_for(factory), K)
+    return _certificate_dict(_problem_for(factory), K)
 
 
-def evaluate_chunk(factory: ProblemFactory, gains: np.ndarray) -> np.ndarray:
+def _evaluate_chunk(factory: ProblemFactory, gains: np.ndarray) -> np.ndarray:
     """Task for a cluster: evaluate a chunk on this worker's (cached) problem."""
-    return evaluate_rows(_problem_for(factory), gains, n_vertices=factory.n_vertices,
-                         n_measurements=factory.n_measurements)
+    return _evaluate_rows(_problem_for(factory), gains, n_vertices=factory.n_vertices,
+                          n_measurements=factory.n_measurements)
 
 
 # ------------------------------------------------------------ the evaluator
@@ -152,7 +152,7 @@ class Evaluator:
     """
 
     def __init__(self, factory: ProblemFactory, runner: TaskRunner | None = None, *,
-                 max_cached: int = MAX_CACHED_EVALUATIONS):
+                 max_cached: int = _MAX_CACHED_EVALUATIONS):
         self.factory = factory
         self.runner = runner if runner is not None else TaskRunner(n_workers=1)
         self.max_cached = max_cached
@@ -172,8 +172,8 @@ class Evaluator:
         if missing:
             start = time.perf_counter()
             todo = np.array(list(missing.values()))
-            n_chunks = min(len(todo), self.runner.n_workers * CHUNKS_PER_WORKER)
-            tasks = [(evaluate_chunk, {"factory": self.factory, "gains": chunk})
+            n_chunks = min(len(todo), self.runner.n_workers * _CHUNKS_PER_WORKER)
+            tasks = [(_evaluate_chunk, {"factory": self.factory, "gains": chunk})
                      for chunk in np.array_split(todo, n_chunks)]
             rows = np.concatenate(self.runner.map(call, tasks))
             if len(self._cache) + len(rows) > self.max_cached:
@@ -184,8 +184,8 @@ class Evaluator:
         return Evaluations.from_rows(np.array([self._cache[k] for k in keys]))
 
     def certificate(self, K: np.ndarray) -> dict[str, Any]:
-        """The full certificate of gains K (N, n), as `certificate_dict` gives it."""
-        return self.runner.map(call, [(certificate_for, {"factory": self.factory, "K": K})])[0]
+        """The full certificate of gains K (N, n), as `_certificate_dict` gives it."""
+        return self.runner.map(call, [(_certificate_for, {"factory": self.factory, "K": K})])[0]
 
 
 def evaluations_per_second(evaluator: Evaluator) -> float:

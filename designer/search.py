@@ -10,7 +10,7 @@ one driver, one objective and one task runner:
   stabilising gain (`start_gains`: on the paper's car the published gains for its two C
   matrices and the least-squares projection K_state C^+ of the published state-feedback
   gains for any other C; on another car its LQR state feedback projected the same way).
-  scale_j = max(|K_start,j|, GAIN_SCALE_FLOOR), so every coordinate moves in relative terms.
+  scale_j = max(|K_start,j|, _GAIN_SCALE_FLOOR), so every coordinate moves in relative terms.
 
 Both rank a candidate by `designer.ga.objective_value`: gamma_1 if certified, otherwise
 INFEASIBLE_OBJECTIVE + beta. Independent runs (R of them) are spawned from one seed with
@@ -51,29 +51,29 @@ from suite.cluster import TaskRunner
 
 # Section 4.2: the static output feedback measures x1 (suspension deflection) and x3
 # (sprung-mass velocity).
-PAPER_OUTPUT_C = ((1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 1.0, 0.0))
-STATE_C = tuple(tuple(float(i == j) for j in range(N_STATES)) for i in range(N_STATES))
-FEEDBACK_C = {"state": STATE_C, "output": PAPER_OUTPUT_C}
+_PAPER_OUTPUT_C = ((1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 1.0, 0.0))
+_STATE_C = tuple(tuple(float(i == j) for j in range(N_STATES)) for i in range(N_STATES))
+FEEDBACK_C = {"state": _STATE_C, "output": _PAPER_OUTPUT_C}
 METHODS = ("fast", "ga")
 
 # A gain of 100 N/m or N s/m is small for this car (the published ones are ~40..5000), so a
 # gain that starts near zero still moves on a meaningful scale.
-GAIN_SCALE_FLOOR = 100.0
+_GAIN_SCALE_FLOOR = 100.0
 # CMA-ES settings of the fast method (not tuned per case): 12 candidates per iteration is
 # 4 + 3 ln(8) rounded up to a multiple of the cores here; a first step of 10 % of each gain.
 FAST_POPULATION = 12
 FAST_ITERATIONS = 120
-FAST_INITIAL_STEP = 0.10
+_FAST_INITIAL_STEP = 0.10
 # The fast method stops when its step is below this fraction of each gain's scale.
-FAST_STEP_TOLERANCE = 1.0e-4
+_FAST_STEP_TOLERANCE = 1.0e-4
 # Safety net against a slow certificate: the fast method stops after this wall time even if
 # it has iterations left (the acceptance budget is 5 minutes per design).
-FAST_MAX_WALL_TIME_S = 270.0
+_FAST_MAX_WALL_TIME_S = 270.0
 # A search beyond this many certificate evaluations is refused before it starts: four times
 # the paper's whole protocol (50 runs of 80 x 300 = 1.2 million), days on two cores.
-MAX_EVALUATIONS = 5_000_000
+_MAX_EVALUATIONS = 5_000_000
 # Progress lines when quiet (CI or no TTY): one every this many iterations, plus a summary.
-QUIET_EVERY = 25
+_QUIET_EVERY = 25
 
 
 # ---------------------------------------------------------------- the case
@@ -85,7 +85,7 @@ class DesignCase:
     tau_bar [s], gamma_2 (the GH2 bound of eq. (38)) and the delay class the certificate is
     for ("constant": the paper's LMIs; "fast" or "rate:MU": designer.varying_delay)."""
 
-    C: tuple[tuple[float, ...], ...] = STATE_C
+    C: tuple[tuple[float, ...], ...] = _STATE_C
     car: QuarterCar = PAPER_CAR
     mass_range: MassRange = PAPER_MASS_RANGE
     delay_bound_s: float = DELAY_BOUND_S
@@ -128,7 +128,7 @@ class DesignCase:
 
     @property
     def feedback(self) -> str:
-        return "state" if self.C == STATE_C else "output"
+        return "state" if self.C == _STATE_C else "output"
 
     def problem_spec(self) -> ProblemSpec:
         return ProblemSpec(car=self.car, vertex_sprung_mass_kg=self.vertex_sprung_mass_kg,
@@ -183,10 +183,10 @@ class FastSettings:
     population: int = FAST_POPULATION
     iterations: int = FAST_ITERATIONS
     runs: int = 1
-    initial_step: float = FAST_INITIAL_STEP
-    step_tolerance: float = FAST_STEP_TOLERANCE
-    gain_scale_floor: float = GAIN_SCALE_FLOOR
-    max_wall_time_s: float = FAST_MAX_WALL_TIME_S
+    initial_step: float = _FAST_INITIAL_STEP
+    step_tolerance: float = _FAST_STEP_TOLERANCE
+    gain_scale_floor: float = _GAIN_SCALE_FLOOR
+    max_wall_time_s: float = _FAST_MAX_WALL_TIME_S
 
     def __post_init__(self) -> None:
         check_count("population", self.population, minimum=4)
@@ -270,7 +270,7 @@ class CMAESRun:
 
 class Progress:
     """Progress lines on a stream (stderr): every iteration on a terminal; every
-    QUIET_EVERY-th and the last when the environment variable CI is set or the stream is not
+    _QUIET_EVERY-th and the last when the environment variable CI is set or the stream is not
     a TTY; none at all with `enabled=False`."""
 
     def __init__(self, stream: TextIO | None = None, *, enabled: bool = True,
@@ -279,7 +279,7 @@ class Progress:
         self.enabled = enabled
         if every is None:
             isatty = getattr(self.stream, "isatty", lambda: False)()
-            every = QUIET_EVERY if (os.environ.get("CI") or not isatty) else 1
+            every = _QUIET_EVERY if (os.environ.get("CI") or not isatty) else 1
         self.every = every
 
     def iteration(self, done: int, total: int, text: str) -> None:
@@ -295,7 +295,7 @@ class Progress:
 
 
 @dataclass
-class Best:
+class _Best:
     """Best candidate so far: gains (N*n,), its ranking objective and certificate numbers."""
 
     objective: float = math.inf
@@ -315,11 +315,11 @@ class Best:
 
 
 @dataclass
-class SearchOutcome:
+class _SearchOutcome:
     """How a search ended: the best overall and per run, iterations done, what stopped it."""
 
-    best: Best
-    best_per_run: list[Best]
+    best: _Best
+    best_per_run: list[_Best]
     iterations_done: int
     stopped_by: str  # "iterations" | "step_tolerance" | "wall_time" | "interrupted"
     history: list[float] = field(default_factory=list)
@@ -330,8 +330,8 @@ class SearchOutcome:
 
 
 def _drive(runs: list, evaluator: Evaluator, *, iterations: int, progress: Progress,
-           label: str, best_per_run: list[Best], converged=None,
-           max_wall_time_s: float = math.inf) -> SearchOutcome:
+           label: str, best_per_run: list[_Best], converged=None,
+           max_wall_time_s: float = math.inf) -> _SearchOutcome:
     """Advance ask/tell `runs` in lockstep for `iterations`, one batch per iteration."""
     start = time.perf_counter()
     history: list[float] = []
@@ -363,11 +363,11 @@ def _drive(runs: list, evaluator: Evaluator, *, iterations: int, progress: Progr
     except KeyboardInterrupt:
         stopped_by = "interrupted"
     overall = min(best_per_run, key=lambda b: b.objective)
-    return SearchOutcome(best=overall, best_per_run=best_per_run, iterations_done=done,
-                         stopped_by=stopped_by, history=history)
+    return _SearchOutcome(best=overall, best_per_run=best_per_run, iterations_done=done,
+                          stopped_by=stopped_by, history=history)
 
 
-def _progress_text(label: str, best: Best, feasible_fraction: float,
+def _progress_text(label: str, best: _Best, feasible_fraction: float,
                    evaluator: Evaluator) -> str:
     if best.is_feasible:
         head = f"best gamma1 {best.gamma1:.4f}"
@@ -379,18 +379,18 @@ def _progress_text(label: str, best: Best, feasible_fraction: float,
             f"evals {evaluator.evaluations}  {evaluations_per_second(evaluator):.1f} eval/s")
 
 
-def search_ga(case: DesignCase, evaluator: Evaluator, *, settings: GASettings,
-              seed: int, progress: Progress) -> SearchOutcome:
+def _search_ga(case: DesignCase, evaluator: Evaluator, *, settings: GASettings,
+               seed: int, progress: Progress) -> _SearchOutcome:
     """The paper's GA/LMI algorithm, `settings.runs` independent runs from one seed."""
     rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(settings.runs)]
     runs = [GARun(settings, n_genes=case.n_genes, rng=rng) for rng in rngs]
     return _drive(runs, evaluator, iterations=settings.generations, progress=progress,
-                  label="ga", best_per_run=[Best() for _ in runs])
+                  label="ga", best_per_run=[_Best() for _ in runs])
 
 
-def search_fast(case: DesignCase, evaluator: Evaluator, *, settings: FastSettings,
-                seed: int, progress: Progress, start: np.ndarray | None = None
-                ) -> SearchOutcome:
+def _search_fast(case: DesignCase, evaluator: Evaluator, *, settings: FastSettings,
+                 seed: int, progress: Progress, start: np.ndarray | None = None
+                 ) -> _SearchOutcome:
     """CMA-ES from `start` (N, n) (default `start_gains(case)`), `settings.runs` runs."""
     if start is None:
         start, _ = start_gains(case)
@@ -398,7 +398,7 @@ def search_fast(case: DesignCase, evaluator: Evaluator, *, settings: FastSetting
     scale = np.maximum(np.abs(start), settings.gain_scale_floor)
     rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(settings.runs)]
     runs = [CMAESRun(start, scale, settings=settings, rng=rng) for rng in rngs]
-    best_per_run = [Best() for _ in runs]
+    best_per_run = [_Best() for _ in runs]
     start_ev = evaluator(start[None, :])
     for best in best_per_run:  # the start is a candidate of every run
         best.offer(start[None, :], objective_value(start_ev), start_ev)
@@ -426,7 +426,7 @@ class DesignResult:
     interrupted: bool
 
 
-def versions() -> dict[str, str]:
+def _versions() -> dict[str, str]:
     """Versions of what produced a design, recorded in the gains file."""
     out = {"python": platform.python_version()}
     for package in ("numpy", "scipy", "cvxpy", "clarabel"):
@@ -471,11 +471,11 @@ def design(case: DesignCase, *, method: str = "fast",
             evaluator = Evaluator(factory, runner)
             start, start_source = start_gains(case)
             if method == "ga":
-                outcome = search_ga(case, evaluator, settings=settings, seed=seed,
-                                    progress=progress)
+                outcome = _search_ga(case, evaluator, settings=settings, seed=seed,
+                                     progress=progress)
             else:
-                outcome = search_fast(case, evaluator, settings=settings, seed=seed,
-                                      progress=progress, start=start)
+                outcome = _search_fast(case, evaluator, settings=settings, seed=seed,
+                                       progress=progress, start=start)
             sigint.hold()  # from here on a Ctrl-C is only counted: the result is kept
             wall_time_s = time.perf_counter() - started
             if outcome.best.gains is None:
@@ -512,7 +512,7 @@ def design(case: DesignCase, *, method: str = "fast",
         "executor": runner.description,
         "car": asdict(case.car),
         "vehicle": case.vehicle.record(),
-        "versions": versions(),
+        "versions": _versions(),
     }
     name = f"designed-{case.feedback}-feedback-{method}" + (
         "" if case.delay_variation == "constant" else f"-{case.delay_variation}")
@@ -554,15 +554,15 @@ def write_design(result: DesignResult, path: str | os.PathLike) -> None:
 
 
 def check_work(settings: GASettings | FastSettings) -> None:
-    """Refuse a search whose evaluations would exceed MAX_EVALUATIONS, before any work."""
+    """Refuse a search whose evaluations would exceed _MAX_EVALUATIONS, before any work."""
     population = settings.population
     iterations = settings.generations if isinstance(settings, GASettings) else settings.iterations
     total = population * (iterations + 1) * settings.runs
-    if total > MAX_EVALUATIONS:
+    if total > _MAX_EVALUATIONS:
         def show(n: int, fmt: str = "") -> str:  # a count of hundreds of digits by its size
             return format(n, fmt) if n < 1e15 else f"~1e{math.floor(n.bit_length() * math.log10(2))}"
 
         raise SettingsError(f"population {show(population)} x (iterations {show(iterations)} + "
                             f"1) x runs {show(settings.runs)} = {show(total, '.3g')} evaluations "
-                            f"is over the cap of {MAX_EVALUATIONS:.3g} (four times the paper's 50 "
+                            f"is over the cap of {_MAX_EVALUATIONS:.3g} (four times the paper's 50 "
                             f"runs of 80 x 300)")
