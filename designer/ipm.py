@@ -19,7 +19,7 @@ same tolerance it stops where Clarabel does and returns gamma_1 within ~1e-4 of 
 
 Data are in "full vec" form: block b is an n_b x n_b symmetric matrix stored row-major with all
 n_b^2 entries (<s, z> = s . z, ||s|| the Frobenius norm); Clarabel's scaled upper triangles are
-converted by `svec_to_full`.
+converted by `_svec_to_full`.
 
 Structure of an 18 x 18 block (pair (i, j) of vertices, c = 1/2 if i == j else 1), as built by
 designer.lmi.pi_hat:
@@ -47,16 +47,16 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-OPTIMAL, PRIMAL_INFEASIBLE, MAX_ITER, NUM_ERROR = 0, 1, 2, 3
-STATUS_TEXT = {OPTIMAL: "optimal", PRIMAL_INFEASIBLE: "infeasible", MAX_ITER: "ipm max_iter",
-               NUM_ERROR: "ipm numerical error"}
+_OPTIMAL, _PRIMAL_INFEASIBLE, _MAX_ITER, _NUM_ERROR = 0, 1, 2, 3
+_STATUS_TEXT = {_OPTIMAL: "optimal", _PRIMAL_INFEASIBLE: "infeasible", _MAX_ITER: "ipm max_iter",
+                _NUM_ERROR: "ipm numerical error"}
 # Rows of the 18 x 18 block that the matrix terms' left factors select (x, x_tau, x', the
 # integral term, w) and number of distinct right factors' rows (Hm 4, J 4, E3 4, E3 4, E4 4, g 1).
-NL, NR = 17, 21
+_NL, _NR = 17, 21
 # CVXOPT's step rule.
-STEP, EXPON = 0.99, 3.0
+_STEP, _EXPON = 0.99, 3.0
 # Clarabel's default tol_ktratio (its infeasibility test needs kappa/tau > 1e3 / tol_ktratio).
-TOL_KTRATIO = 1e-6
+_TOL_KTRATIO = 1e-6
 
 
 # -- numba kernels ----------------------------------------------------------------------------
@@ -135,7 +135,7 @@ def _schur(Om_all, bn, boff, indptr, indices, data, s_blocks, s_coff, sI, sJ, sW
         Rd = sR[k]
         OmRT = np.dot(Om, Rd.T.copy())
         Phi = np.dot(Rd, OmRT)
-        Psi = OmRT[:NL, :].copy()
+        Psi = OmRT[:_NL, :].copy()
         lo, hi = s_coff[k], s_coff[k + 1]
         _struct_block(H, Om, Phi, Psi, sI[lo:hi], sJ[lo:hi], sW[lo:hi], sCol[lo:hi])
     for b in range(len(bn)):
@@ -292,9 +292,9 @@ def _max_step(dst, dzt, dtau, dkappa, tau, kappa, lam, loff, boff, bn):
 
 
 @njit(cache=True, error_model="numpy")
-def solve_kernel(c, indptr, indices, data, h, bn, boff, loff, s_blocks, s_coff, sI, sJ, sW, sCol,
-                 sR, g_eoff, g_ext, g_coff, g_cols, g_cst, g_cen, g_isext, tol, max_iter,
-                 slack_tol):
+def _solve_kernel(c, indptr, indices, data, h, bn, boff, loff, s_blocks, s_coff, sI, sJ, sW, sCol,
+                  sR, g_eoff, g_ext, g_coff, g_cols, g_cst, g_cen, g_isext, tol, max_iter,
+                  slack_tol):
     """The interior-point method (module docstring). Returns (status, iterations, x, s, z,
     pcost, dcost, pres, dres, gap_rel); x, s, z divided by tau. Besides Clarabel's test,
     "optimal" needs the primal point itself to satisfy every block to within slack_tol:
@@ -307,7 +307,7 @@ def solve_kernel(c, indptr, indices, data, h, bn, boff, loff, s_blocks, s_coff, 
         nu += bn[b]
     normh = np.sqrt(np.dot(h, h))
     normc = np.sqrt(np.dot(c, c))
-    status = MAX_ITER
+    status = _MAX_ITER
     it = 0
     pcost = dcost = pres = dres = gap_rel = np.nan
     tau = kappa = 1.0
@@ -355,16 +355,16 @@ def solve_kernel(c, indptr, indices, data, h, bn, boff, loff, s_blocks, s_coff, 
         gap_abs = abs(pcost - dcost)
         gap_rel = gap_abs / max(1.0, min(abs(pcost), abs(dcost)))
         if not (np.isfinite(pres) and np.isfinite(dres) and np.isfinite(gap_abs) and tau > 0.0):
-            status = NUM_ERROR
+            status = _NUM_ERROR
             break
         if kappa / tau <= 1.0 and (gap_abs < tol or gap_rel < tol) and pres < tol and dres < tol \
                 and (slack_tol == np.inf or
                      _min_eig_scaled(np.ones(nu), loff, h - Gx / tau, boff, bn) >= -slack_tol):
-            status = OPTIMAL
+            status = _OPTIMAL
             break
-        if kappa / tau > 1e3 / TOL_KTRATIO and hz < -tol and \
+        if kappa / tau > 1e3 / _TOL_KTRATIO and hz < -tol and \
                 np.sqrt(np.dot(Gtz, Gtz)) / max(1.0, np.sqrt(np.dot(z, z))) < -tol * hz:
-            status = PRIMAL_INFEASIBLE
+            status = _PRIMAL_INFEASIBLE
             break
         if it == max_iter:
             break
@@ -390,7 +390,7 @@ def solve_kernel(c, indptr, indices, data, h, bn, boff, loff, s_blocks, s_coff, 
             dzt1, den, indptr, indices, data, bn, boff)
         t = _max_step(dsta, dzta, dtaua, dkappaa, tau, kappa, lam, loff, boff, bn)
         alpha = 1.0 if t == 0.0 else min(1.0, 1.0 / t)
-        sig = (1.0 - alpha) ** EXPON
+        sig = (1.0 - alpha) ** _EXPON
         # corrector (Mehrotra)
         for b in range(nb):
             n, o = bn[b], boff[b]
@@ -403,9 +403,9 @@ def solve_kernel(c, indptr, indices, data, h, bn, boff, loff, s_blocks, s_coff, 
             sig, rs, -tau * kappa + sig * mu - dtaua * dkappaa, lam, loff, r, rti, Om, L, px, pz,
             pt, tau, kappa, c, th, dx1, dzt1, den, indptr, indices, data, bn, boff)
         t = _max_step(dst, dzt, dtau, dkappa, tau, kappa, lam, loff, boff, bn)
-        alpha = 1.0 if t == 0.0 else min(1.0, STEP / t)
+        alpha = 1.0 if t == 0.0 else min(1.0, _STEP / t)
         if not (np.isfinite(alpha) and np.isfinite(dtau) and np.isfinite(dkappa)):
-            status = NUM_ERROR
+            status = _NUM_ERROR
             break
         # update: x, tau, kappa; the scaling from the factors of the new scaled s and z
         x = x + alpha * dx
@@ -443,7 +443,7 @@ def solve_kernel(c, indptr, indices, data, h, bn, boff, loff, s_blocks, s_coff, 
 
 # -- problem data -----------------------------------------------------------------------------
 
-def svec_to_full(psd_sizes: list[int], nonneg: int):
+def _svec_to_full(psd_sizes: list[int], nonneg: int):
     """Sparse T (full-vec rows x svec rows) from Clarabel's cone layout (nonnegative orthant,
     then PSD upper triangles column by column, off-diagonals times sqrt 2)."""
     import scipy.sparse as sp
@@ -483,7 +483,7 @@ class Result:
 
     @property
     def text(self) -> str:
-        return STATUS_TEXT[self.status]
+        return _STATUS_TEXT[self.status]
 
 
 class SDP:
@@ -513,7 +513,7 @@ class SDP:
         dims = data["dims"]
         if dims.zero or dims.soc or dims.exp or getattr(dims, "p3d", None):
             raise ValueError("only nonnegative and PSD cones are supported")
-        T = svec_to_full(list(dims.psd), dims.nonneg)
+        T = _svec_to_full(list(dims.psd), dims.nonneg)
         A0, b0, c0 = mats[0]
         Gs = [sp.csc_matrix(T @ A0)] + [sp.csc_matrix(T @ (A - A0)) for A, _, _ in mats[1:]]
         hs = [T @ b0] + [T @ (b - b0) for _, b, _ in mats[1:]]
@@ -653,7 +653,7 @@ class SDP:
         """The distinct right factors R_dist (21 x 18) of each 18 x 18 block."""
         p = self.problem
         vx, tau = p.vertices, p._tau_bar
-        out = np.zeros((len(self.pairs), NR, 18))
+        out = np.zeros((len(self.pairs), _NR, 18))
         I4 = np.eye(4)
         for k, (i, j) in enumerate(self.pairs):
             a, b = vx[i], vx[j]
@@ -698,22 +698,22 @@ class SDP:
     # solve -----------------------------------------------------------------------------------
     def solve(self, F_scaled: np.ndarray, *, tol: float, max_iter: int,
               slack_tol: float = math.inf) -> Result:
-        """Solve at the scaled gains F_scaled (N, 4); slack_tol: see `solve_kernel`."""
+        """Solve at the scaled gains F_scaled (N, 4); slack_tol: see `_solve_kernel`."""
         f = np.ascontiguousarray(F_scaled, dtype=float).ravel()
         with _one_blas_thread():
             try:
-                out = solve_kernel(self.c, self.indptr, self.indices, self._data(f), self._h(f),
-                                   self.bn, self.boff, self.loff, self.s_blocks, self.s_coff,
-                                   self.sI, self.sJ, self.sW, self.sCol, self._rd(F_scaled),
-                                   *self.g, float(tol), int(max_iter), float(slack_tol))
+                out = _solve_kernel(self.c, self.indptr, self.indices, self._data(f), self._h(f),
+                                    self.bn, self.boff, self.loff, self.s_blocks, self.s_coff,
+                                    self.sI, self.sJ, self.sW, self.sCol, self._rd(F_scaled),
+                                    *self.g, float(tol), int(max_iter), float(slack_tol))
             except (np.linalg.LinAlgError, ArithmeticError, ValueError):
                 # a Cholesky factorisation lost definiteness, an SVD did not converge
-                return Result(NUM_ERROR, 0, None)
+                return Result(_NUM_ERROR, 0, None)
         status, iterations, x = int(out[0]), int(out[1]), out[2]
         values = None
-        if status == OPTIMAL and not np.all(np.isfinite(x)):
-            status = NUM_ERROR
-        if status == OPTIMAL:
+        if status == _OPTIMAL and not np.all(np.isfinite(x)):
+            status = _NUM_ERROR
+        if status == _OPTIMAL:
             values = {vid: x[idx] for vid, idx in self.index.items()}
         return Result(status, iterations, values)
 

@@ -297,7 +297,7 @@ def gh2_block(i: int, j: int, X: dict[str, Any], vx: Sequence[Plant], *,
     return X["P"][i] + X["P"][j] - (g / (2 * gamma2**2)) * (C2.T @ C2)
 
 
-def vertex_masses_of(mass_range: MassRange | Sequence[float]) -> tuple[float, ...]:
+def _vertex_masses_of(mass_range: MassRange | Sequence[float]) -> tuple[float, ...]:
     """The paper's vertex order (m_s,max, m_s,min) for a MassRange (designer/model.py)."""
     if isinstance(mass_range, MassRange):
         return (mass_range.max_kg, mass_range.min_kg)
@@ -344,7 +344,7 @@ class CertificateProblem:
         if not (math.isfinite(delay_bound_s) and delay_bound_s > 0):
             raise ParameterError(f"delay_bound_s must be finite and > 0, got {delay_bound_s!r}")
         self.car = car
-        self.vertex_sprung_mass_kg = vertex_masses_of(mass_range)
+        self.vertex_sprung_mass_kg = _vertex_masses_of(mass_range)
         self.mass_range = MassRange(min(self.vertex_sprung_mass_kg),
                                     max(self.vertex_sprung_mass_kg))
         self.C = np.eye(N_STATES) if C is None else np.asarray(C, dtype=float)

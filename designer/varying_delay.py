@@ -51,13 +51,13 @@ bound of Park, Ko & Jeong 2011): with
 the descriptor identity 0 = 2 [x^T P2^T + x'^T P3^T] [A x + A_d x(t-tau) + B1 w - x'] and
     -h int_{t-h}^t x'^T R x' <= -[x - x_tau; x_tau - x_h]^T [[R, S12], [*, R]] [...]   (if >= 0)
 give, on eta = [x, x', x(t-h), x(t-tau(t)), w] and the z1 row (Schur complement), the LMI
-`theta` below; Q = 0 for "fast" (no tau_dot), Q >= 0 with -(1 - mu) Q for "rate:mu". For the
+`_theta` below; Q = 0 for "fast" (no tau_dot), Q >= 0 with -(1 - mu) Q for "rate:mu". For the
 polytope P, S, Q, R, S12 are affine in alpha (one per vertex) and P2, P3 common, so the LMI
 is quadratic in alpha exactly as (30) is; it is imposed on the same vertex pairs as
 designer.lmi.pi_hat ((35) for i = j at half weight, (36) for i < j with B2_i F_j + B2_j F_i,
 D12_i F_j + D12_j F_i, -2 gamma^2, -2 I), [[R_i, S12_i], [*, R_i]] > 0, S_i > 0, Q_i >= 0
 (so that Q = 0, the fast LMI, stays admissible) and (39)-(40) at each vertex (V >= x^T P x).
-The constant-delay form (tau = h, eta = [x, x', x(t-h), w]) is `theta_constant`; it is what
+The constant-delay form (tau = h, eta = [x, x', x(t-h), w]) is `_theta_constant`; it is what
 the benchmark's 4.47 is. [[R, S12], [*, R]] >= 0 is a hypothesis of the reciprocally convex
 bound: without it the published state gains would "certify" 11.262 instead of 11.453 at
 256 kg and 50 ms (a frozen mass), which is not a proof.
@@ -169,7 +169,7 @@ def delay_variation_of(value: Any, *, name: str = "delay_variation",
 # -- the LMIs ---------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
-class PairData:
+class _PairData:
     """Sums over a vertex pair (i, j) of the loop's matrices: A_i + A_j, B2_i F_j + B2_j F_i,
     B1_i + B1_j, C1_i + C1_j, D12_i F_j + D12_j F_i (numpy arrays or cvxpy expressions)."""
 
@@ -180,14 +180,14 @@ class PairData:
     C_d: Any
 
 
-def pair_data(a: Plant, b: Plant, Fa: Any, Fb: Any) -> PairData:
-    """The sums of `PairData` for vertices a, b with state gains Fa, Fb (1, 4)."""
-    return PairData(a.A + b.A, a.B2 @ Fb + b.B2 @ Fa, a.B1 + b.B1, a.C1 + b.C1,
-                    a.D12 @ Fb + b.D12 @ Fa)
+def _pair_data(a: Plant, b: Plant, Fa: Any, Fb: Any) -> _PairData:
+    """The sums of `_PairData` for vertices a, b with state gains Fa, Fb (1, 4)."""
+    return _PairData(a.A + b.A, a.B2 @ Fb + b.B2 @ Fa, a.B1 + b.B1, a.C1 + b.C1,
+                     a.D12 @ Fb + b.D12 @ Fa)
 
 
-def theta(i: int, j: int, X: dict[str, Any], d: PairData, *, h_sq: Any, rate_bound: float,
-          bmat) -> Any:
+def _theta(i: int, j: int, X: dict[str, Any], d: _PairData, *, h_sq: Any, rate_bound: float,
+           bmat) -> Any:
     """The time-varying-delay LMI of the pair (i, j) (module docstring), to be < 0; for
     i == j half of the pair formula. Works on numpy and cvxpy alike (`bmat`). X holds lists
     P, S, R, S12 (and Q unless fast: rate_bound = inf) per vertex, P2, P3 and g11 (1, 1);
@@ -219,7 +219,7 @@ def theta(i: int, j: int, X: dict[str, Any], d: PairData, *, h_sq: Any, rate_bou
     return 0.5 * M if i == j else M
 
 
-def theta_constant(i: int, j: int, X: dict[str, Any], d: PairData, *, h_sq: Any, bmat) -> Any:
+def _theta_constant(i: int, j: int, X: dict[str, Any], d: _PairData, *, h_sq: Any, bmat) -> Any:
     """The constant-delay LMI (tau = h) of Fridman's descriptor method with Jensen's
     inequality, eta = [x, x', x(t-h), w] and the z1 row; to be < 0 (same pair convention)."""
     P, S, R = (X[k][i] + X[k][j] for k in ("P", "S", "R"))
@@ -239,19 +239,19 @@ def theta_constant(i: int, j: int, X: dict[str, Any], d: PairData, *, h_sq: Any,
     return 0.5 * M if i == j else M
 
 
-def reciprocal_block(X: dict[str, Any], i: int, bmat) -> Any:
+def _reciprocal_block(X: dict[str, Any], i: int, bmat) -> Any:
     """[[R_i, S12_i], [S12_i^T, R_i]], to be > 0 (the reciprocally convex bound)."""
     return bmat([[X["R"][i], X["S12"][i]], [X["S12"][i].T, X["R"][i]]])
 
 
 # Signs of the blocks of `_LMISet.blocks`: "< 0", "> 0" and ">= 0" (Q of the rate term: Q = 0
 # must stay admissible, so that the rate certificate contains the fast one).
-NEG, POS, PSD = -1, 1, 2
+_NEG, _POS, _PSD = -1, 1, 2
 
 
 class _LMISet:
     """The variables and LMIs of one problem: `blocks(X, bmat)` lists (matrix, sign), sign
-    NEG, POS or PSD; the same function builds the SDP and its numpy check."""
+    _NEG, _POS or _PSD; the same function builds the SDP and its numpy check."""
 
     def __init__(self, n_vertices: int, *, constant: bool, rate_bound: float) -> None:
         self.n_vertices = n_vertices
@@ -275,27 +275,27 @@ class _LMISet:
         X["P3"] = cp.Variable((n, n), name="P3")
         return X
 
-    def blocks(self, X: dict[str, Any], data: dict[tuple[int, int], PairData], *, h_sq: Any,
+    def blocks(self, X: dict[str, Any], data: dict[tuple[int, int], _PairData], *, h_sq: Any,
                vertices: Sequence[Plant] | None, gamma2: float | None, bmat
                ) -> list[tuple[Any, int]]:
         out = []
         for i, j in self.pairs:
             if self.constant:
-                M = theta_constant(i, j, X, data[i, j], h_sq=h_sq, bmat=bmat)
+                M = _theta_constant(i, j, X, data[i, j], h_sq=h_sq, bmat=bmat)
             else:
-                M = theta(i, j, X, data[i, j], h_sq=h_sq, rate_bound=self.rate_bound, bmat=bmat)
-            out.append((M, -1))
+                M = _theta(i, j, X, data[i, j], h_sq=h_sq, rate_bound=self.rate_bound, bmat=bmat)
+            out.append((M, _NEG))
             if gamma2 is not None:
-                out.append((gh2_block(i, j, X, vertices, gamma2=gamma2), 1))
+                out.append((gh2_block(i, j, X, vertices, gamma2=gamma2), _POS))
         for i in range(self.n_vertices):
             if not self.constant:
-                out.append((reciprocal_block(X, i, bmat), 1))
-            out.append((X["S"][i], 1))
-            out.append((X["R"][i], 1))
+                out.append((_reciprocal_block(X, i, bmat), _POS))
+            out.append((X["S"][i], _POS))
+            out.append((X["R"][i], _POS))
             if "Q" in X:
-                out.append((X["Q"][i], PSD))
+                out.append((X["Q"][i], _PSD))
             if gamma2 is None:
-                out.append((X["P"][i], 1))
+                out.append((X["P"][i], _POS))
         return out
 
 
@@ -331,11 +331,11 @@ def _psd_part(M: np.ndarray) -> np.ndarray:
 
 
 def _numpy_margin(blocks: list[tuple[np.ndarray, int]]) -> float:
-    """Smallest definiteness margin of numpy blocks (NEG: < 0, POS: > 0; PSD blocks are
+    """Smallest definiteness margin of numpy blocks (_NEG: < 0, _POS: > 0; _PSD blocks are
     positive semidefinite by construction, `_psd_part`)."""
     margins = []
     for M, sign in blocks:
-        if sign == PSD:
+        if sign == _PSD:
             continue
         M = np.asarray(M, dtype=float)
         M = 0.5 * (M + M.T)
@@ -404,7 +404,7 @@ class VaryingDelayProblem:
         X["g11"] = cp.reshape(self._g, (1, 1), order="C")
         self._X = X
         vx = self.vertices
-        data = {(i, j): pair_data(vx[i], vx[j], self._F[i], self._F[j]) for i, j in self.lmis.pairs}
+        data = {(i, j): _pair_data(vx[i], vx[j], self._F[i], self._F[j]) for i, j in self.lmis.pairs}
         blocks = self.lmis.blocks(X, data, h_sq=self._h_sq, vertices=vx, gamma2=self._gamma2,
                                   bmat=cp.bmat)
         eps = SDP_STRICTNESS
@@ -415,7 +415,7 @@ class VaryingDelayProblem:
             return M + shift * np.eye(M.shape[0]) >> 0
 
         self.problem = cp.Problem(cp.Minimize(self._g),
-                                  [psd(M, sg, 0 if sg == PSD else -eps) for M, sg in blocks])
+                                  [psd(M, sg, 0 if sg == _PSD else -eps) for M, sg in blocks])
         # The paper's auxiliary problem: the LMIs shifted by beta I (beta > 0: not certified).
         self.aux_problem = cp.Problem(cp.Minimize(self._beta),
                                       [psd(M, sg, self._beta) for M, sg in blocks])
@@ -463,7 +463,7 @@ class VaryingDelayProblem:
         """Smallest definiteness margin of every LMI rebuilt in numpy (scaled units)."""
         vx = self.vertices
         Fs = [F_scaled[i:i + 1, :] for i in range(len(vx))]
-        data = {(i, j): pair_data(vx[i], vx[j], Fs[i], Fs[j]) for i, j in self.lmis.pairs}
+        data = {(i, j): _pair_data(vx[i], vx[j], Fs[i], Fs[j]) for i, j in self.lmis.pairs}
         if "Q" in vals:
             vals = {**vals, "Q": [_psd_part(Q) for Q in vals["Q"]]}
         return _numpy_margin(self.lmis.blocks(vals, data, h_sq=self._h**2, vertices=vx,
@@ -604,15 +604,15 @@ def frozen_mass_problem(gains: Gains, sprung_mass_kg: float, **kwargs) -> tuple[
 
 
 # Bisection of the largest certified bound stops at this width [s] (0.1 ms: the grid of the
-# suite's delay sweeps is 1 ms) or after BISECTION_STEPS steps.
-BOUND_TOL_S = 1e-4
-BISECTION_STEPS = 40
+# suite's delay sweeps is 1 ms) or after _BISECTION_STEPS steps.
+_BOUND_TOL_S = 1e-4
+_BISECTION_STEPS = 40
 
 
 def largest_certified_delay_s(gains: Gains, *, variation: DelayVariation | str = FAST,
                               car: QuarterCar = PAPER_CAR, gamma2: float | None = None,
                               sprung_mass_kg: float | None = None, upper_s: float | None = None,
-                              tol_s: float = BOUND_TOL_S) -> float:
+                              tol_s: float = _BOUND_TOL_S) -> float:
     """The largest tau_bar [s] the certificate holds for (bisection; 0 if none in the
     bracket): polytopic over the gains' vertices, or at one frozen mass. Default gamma2 None:
     stability and a finite L2 gain only (no GH2 condition, which binds near the bound). The bracket's top is
@@ -639,7 +639,7 @@ def largest_certified_delay_s(gains: Gains, *, variation: DelayVariation | str =
         return problem.is_certifiable(K)
 
     lo, hi = 0.0, float(upper_s)
-    for _ in range(BISECTION_STEPS):
+    for _ in range(_BISECTION_STEPS):
         if hi - lo <= tol_s:
             break
         mid = 0.5 * (lo + hi)
@@ -660,12 +660,12 @@ def delay_system_feasible(A: np.ndarray, A_d: np.ndarray, h: float, *,
     n = A.shape[0]
     mu = {FAST: math.inf, RATE: var.rate_bound, CONSTANT: 0.0}[var.kind]
     lmis = _LMISet(1, constant=var.kind == CONSTANT, rate_bound=mu)
-    d = PairData(2 * A, 2 * A_d, np.zeros((n, 1)), np.zeros((1, n)), np.zeros((1, n)))
+    d = _PairData(2 * A, 2 * A_d, np.zeros((n, 1)), np.zeros((1, n)), np.zeros((1, n)))
     X = lmis.variables(n)
     X["g11"] = np.ones((1, 1))  # no input: the w row is a fixed negative definite corner
     blocks = lmis.blocks(X, {(0, 0): d}, h_sq=h**2, vertices=None, gamma2=None, bmat=cp.bmat)
     eps = SDP_STRICTNESS
-    cons = [(M if sg > 0 else -M) - (0 if sg == PSD else eps) * np.eye(M.shape[0]) >> 0
+    cons = [(M if sg > 0 else -M) - (0 if sg == _PSD else eps) * np.eye(M.shape[0]) >> 0
             for M, sg in blocks]
     problem = cp.Problem(cp.Minimize(0), cons)
     status, _ = _solve(problem, accurate=True)
@@ -681,7 +681,9 @@ def delay_system_feasible(A: np.ndarray, A_d: np.ndarray, h: float, *,
 
 def delay_system_bound(A: np.ndarray, A_d: np.ndarray, *, variation: DelayVariation | str = FAST,
                        upper: float = 100.0, tol: float = 1e-4) -> float:
-    """The largest h for which `delay_system_feasible` holds (bisection on (0, upper])."""
+    """The largest h for which `delay_system_feasible` holds (bisection on (0, upper]).
+    Public API for any linear delay system, not only a suspension: the literature's benchmark
+    values of these LMIs are reproduced with it (tests/test_varying_delay.py)."""
     lo, hi = 0.0, float(upper)
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)

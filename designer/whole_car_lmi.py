@@ -40,7 +40,7 @@ in 1/m_s.
 
 The full car's warp. A rigid body cannot follow a twisted road: eta = l' xi, the road's warp
 height, is an integrator of the road velocities (eta' = b' w, b = B1' l) that no force
-reaches. `remove_warp` writes the loop about its own warp equilibrium xi0 (A_cl xi0 = 0,
+reaches. `_remove_warp` writes the loop about its own warp equilibrium xi0 (A_cl xi0 = 0,
 l' xi0 = 1): e = xi - xi0 eta = V zeta on ker l' (14 states) obeys the delayed loop driven by
 [w; w2], w2 = (eta(t - tau) - eta(t)) / tau_bar, and z1 gains the feedthrough D12 F xi0
 tau_bar w2. Since ||w2||_2 <= ||b' w||_2 (Jensen, tau <= tau_bar), the LMIs with weight
@@ -107,8 +107,8 @@ from designer.whole_car_model import linear_model
 
 # Clarabel on the whole-car LMIs (65 x 65 blocks, ~1,400 variables for the full car): its own
 # tolerance; the numpy re-check decides acceptance.
-SOLVER_TOL = 1e-7
-SOLVER_MAX_ITER = 200
+_SOLVER_TOL = 1e-7
+_SOLVER_MAX_ITER = 200
 
 
 @dataclass(frozen=True)
@@ -193,7 +193,7 @@ class Vertex:
     scheduled_mass_kg: tuple[float, ...]
 
 
-def corner_gains(gains: Gains, masses_kg: Sequence[float]) -> np.ndarray:
+def _corner_gains(gains: Gains, masses_kg: Sequence[float]) -> np.ndarray:
     """(n_c, 4): K(alpha(m_i)) C of every corner, scheduled on its mass m_i."""
     return np.array([gains.state_gain_at(float(m)) for m in masses_kg])
 
@@ -204,11 +204,11 @@ def load_case_vertex(car: WholeCar, gains: Gains, load_case: LoadCase, *,
     mass (WholeCar.schedule)."""
     plant = whole_car_plant(car.loaded(load_case))
     scheduled = [s.scheduled_mass_kg for s in car.schedule(load_case, extrapolate=extrapolate)]
-    return Vertex(plant, plant.state_gain(corner_gains(gains, scheduled)), load_case.name,
+    return Vertex(plant, plant.state_gain(_corner_gains(gains, scheduled)), load_case.name,
                   tuple(scheduled))
 
 
-def body_scale_range(car: WholeCar, load_case: LoadCase | None = None) -> tuple[float, float]:
+def _body_scale_range(car: WholeCar, load_case: LoadCase | None = None) -> tuple[float, float]:
     """The body scales (smallest, largest) over which every corner's mass stays within its
     axle's design range; ParameterError if there is none (the corners' masses are not in the
     ratio of their ranges)."""
@@ -224,16 +224,16 @@ def body_scale_range(car: WholeCar, load_case: LoadCase | None = None) -> tuple[
 
 
 def body_scale_vertices(car: WholeCar, gains: Gains) -> list[Vertex]:
-    """The two vertices (largest, smallest body scale of `body_scale_range`, the paper's vertex
+    """The two vertices (largest, smallest body scale of `_body_scale_range`, the paper's vertex
     order) of the uniform-payload polytope: A, B2, C1, D12 and every corner's K(alpha) affine
     in 1/scale (module doc)."""
     out = []
-    lo, hi = body_scale_range(car)
+    lo, hi = _body_scale_range(car)
     loaded = car.loaded(car.load_case(None))
     for s in (hi, lo):
         plant = whole_car_plant(loaded, body_scale=s)
         m = plant.corner_sprung_mass_kg
-        out.append(Vertex(plant, plant.state_gain(corner_gains(gains, m)), f"body x {s:.4g}",
+        out.append(Vertex(plant, plant.state_gain(_corner_gains(gains, m)), f"body x {s:.4g}",
                           tuple(float(x) for x in m)))
     return out
 
@@ -267,7 +267,7 @@ class Scaling:
     output: float
 
 
-def default_scaling(vertices: Sequence[Vertex], delay_bound_s: float) -> Scaling:
+def _default_scaling(vertices: Sequence[Vertex], delay_bound_s: float) -> Scaling:
     """Units of the scaled LMIs (module doc), from the first vertex's car."""
     p = vertices[0].plant
     loaded = p.loaded
@@ -312,8 +312,8 @@ def warp_direction(A: np.ndarray, B2: np.ndarray) -> np.ndarray | None:
     return null[:, 0]
 
 
-def remove_warp(v: ScaledLoop, ell: np.ndarray, tau_bar: float
-                ) -> tuple[ScaledLoop, np.ndarray]:
+def _remove_warp(v: ScaledLoop, ell: np.ndarray, tau_bar: float
+                 ) -> tuple[ScaledLoop, np.ndarray]:
     """The loop on zeta (n - 1 states) with the warp integrator taken out (module doc): with
     xi0 the closed loop's equilibrium under a unit warp, e = xi - xi0 l'xi = V zeta obeys the
     delayed loop driven by [w; w2], w2 = (eta(t - tau) - eta(t)) / tau_bar, and z1 gains the
@@ -401,7 +401,7 @@ def whole_car_lmis(vertices: Sequence[Vertex], *, delay_bound_s: float,
     """The scaled loops of `vertices` the LMIs are written for (module doc)."""
     if not (math.isfinite(delay_bound_s) and delay_bound_s > 0):
         raise ParameterError(f"delay_bound_s must be finite and > 0, got {delay_bound_s!r}")
-    s = default_scaling(vertices, delay_bound_s)
+    s = _default_scaling(vertices, delay_bound_s)
     tau = delay_bound_s * s.time_rad_per_s
     loops = [_scale(v, s) for v in vertices]
     ell = warp_direction(loops[0].A, loops[0].B2)
@@ -412,7 +412,7 @@ def whole_car_lmis(vertices: Sequence[Vertex], *, delay_bound_s: float,
             raise ParameterError("a full car's certificate takes one loop at a time (its warp "
                                  "equilibrium depends on the gains: module doc)")
         warp_rate = ell @ loops[0].B1
-        loops, basis = remove_warp(loops[0], ell, tau)
+        loops, basis = _remove_warp(loops[0], ell, tau)
         loops = [loops]
     return WholeCarLMIs(s, tau, gamma2 * s.disturbance / math.sqrt(s.time_rad_per_s),
                         tuple(loops), warp_rate, basis)
@@ -466,15 +466,15 @@ def _variables(lmis: WholeCarLMIs) -> dict[str, Any]:
 
 
 def _solve(problem) -> str:
-    """Clarabel at SOLVER_TOL: cvxpy's status, or "solver_failed"."""
+    """Clarabel at _SOLVER_TOL: cvxpy's status, or "solver_failed"."""
     import cvxpy as cp
 
     tols = ("tol_gap_abs", "tol_gap_rel", "tol_feas", "tol_infeas_abs", "tol_infeas_rel")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
         try:
-            problem.solve(solver=cp.CLARABEL, max_iter=SOLVER_MAX_ITER,
-                          **dict.fromkeys(tols, SOLVER_TOL))
+            problem.solve(solver=cp.CLARABEL, max_iter=_SOLVER_MAX_ITER,
+                          **dict.fromkeys(tols, _SOLVER_TOL))
         except cp.error.SolverError:
             return "solver_failed"
     return str(problem.status)
