@@ -12,10 +12,8 @@ Unknown keys are kept in `extra` and written back, so a file keeps its history.
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, field
 from importlib import resources
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -89,12 +87,12 @@ class Gains:
 
 # The vertex masses a controller is scheduled between: the vehicle files' mass bounds
 # (designer.vehicles.KEY_BOUNDS); a vertex at 1e308 kg broke the certificate's eigen-solver.
-VERTEX_MASS_BOUNDS_KG = (1e-3, 1e6)
+_VERTEX_MASS_BOUNDS_KG = (1e-3, 1e6)
 
 
 def check_vertex_masses(masses: tuple[float, ...], where: str) -> None:
-    """InputError naming `where` for a vertex mass outside VERTEX_MASS_BOUNDS_KG."""
-    lo, hi = VERTEX_MASS_BOUNDS_KG
+    """InputError naming `where` for a vertex mass outside _VERTEX_MASS_BOUNDS_KG."""
+    lo, hi = _VERTEX_MASS_BOUNDS_KG
     for m in masses:
         if not lo <= m <= hi:
             raise InputError(f"{where}: {m!r} kg is outside [{lo:g}, {hi:g}] kg")
@@ -147,16 +145,6 @@ def gains_from_dict(data: Any, *, source: str = "gains", default_name: str = "ga
         raise GainsFileError(f"{source}: {exc}") from None
 
 
-def load_gains(path: str | os.PathLike) -> Gains:
-    """Read and check a gains file (size cap, UTF-8, strict JSON, every field); raises
-    GainsFileError with a one-line reason naming the file and the field."""
-    try:
-        data = files.read_json(path, what="gains file")
-    except InputError as exc:
-        raise GainsFileError(str(exc)) from None
-    return gains_from_dict(data, source=f"gains file {str(path)!r}", default_name=Path(path).stem)
-
-
 def paper_gains(feedback: str) -> Gains:
     """The published gains of Section 4.1 ("state") or 4.2 ("output")."""
     if feedback not in PAPER_GAINS_FILES:
@@ -165,11 +153,6 @@ def paper_gains(feedback: str) -> Gains:
     text = resources.files("designer.data").joinpath(PAPER_GAINS_FILES[feedback]).read_text()
     return gains_from_dict(files.parse_json(text, source=PAPER_GAINS_FILES[feedback]),
                            source=PAPER_GAINS_FILES[feedback], default_name=f"paper-{feedback}")
-
-
-def save_gains(gains: Gains, path: str | os.PathLike) -> None:
-    """Write a gains file atomically (suite.files.write_json)."""
-    files.write_json(path, gains)
 
 
 def vehicle_note(gains: Gains, vehicle, *, allow_foreign: bool = False,

@@ -16,9 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from designer.errors import ParameterError
-from designer.parameters import GRAVITY_M_PER_S2, PAPER_MASS_RANGE, STATE_NAMES, QuarterCar
+from designer.parameters import GRAVITY_M_PER_S2, STATE_NAMES, QuarterCar
 
-PAPER_VERTEX_SPRUNG_MASS_KG = (PAPER_MASS_RANGE.max_kg, PAPER_MASS_RANGE.min_kg)
 # The signals of eq. (10) by name, in its order: inputs [w, u], outputs [z1, z2] (z2 = C2 x, the
 # suspension deflection over z_max and the dynamic tyre load over the static load, signed).
 INPUT_NAMES = ("road_velocity_m_per_s", "actuator_force_n")

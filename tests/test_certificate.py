@@ -12,9 +12,10 @@ import numpy as np
 import pytest
 
 from designer.cli import main
+from designer.controllers import save_controller as save_gains
 from designer.errors import ParameterError
 from designer.exact import check_certificate, exact_grid
-from designer.gains import paper_gains, save_gains
+from designer.gains import paper_gains
 from designer.lmi import (
     DEFAULT_GAMMA2,
     NUMPY_MARGIN,

@@ -10,7 +10,8 @@ import pytest
 
 from designer import search
 from designer.cli import main as cli_main
-from designer.gains import load_gains, paper_gains
+from designer.controllers import load_controller as load_gains
+from designer.gains import paper_gains
 from suite.cluster import TaskRunner
 
 

@@ -18,7 +18,8 @@ import pytest
 from cli_run import one_line_error, run
 
 import validate
-from designer.gains import paper_gains, save_gains
+from designer.controllers import save_controller as save_gains
+from designer.gains import paper_gains
 from suite.errors import EXIT_OK, InputError
 from validate.analysis.comfort import WK, comfort_metrics
 from validate.cli import main as validate_main

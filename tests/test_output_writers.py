@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 from cli_run import BIN, one_line_error, run
 
-from designer.gains import paper_gains, save_gains
+from designer.controllers import save_controller as save_gains
+from designer.gains import paper_gains
 from designer.parameters import STATE_NAMES
 from suite.errors import EXIT_OK, EXIT_WRITE_FAILED
 from validate.analysis.paper_tables import QUANTITIES

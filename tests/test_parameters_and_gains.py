@@ -5,10 +5,14 @@ import json
 import numpy as np
 import pytest
 
+from designer.controllers import load_controller as load_gains
+from designer.controllers import save_controller as save_gains
 from designer.errors import GainsFileError, ParameterError
-from designer.gains import load_gains, paper_gains, save_gains
-from designer.model import PAPER_VERTEX_SPRUNG_MASS_KG, plant, vertex_weights
-from designer.parameters import PAPER_CAR, QuarterCar
+from designer.gains import paper_gains
+from designer.model import plant, vertex_weights
+from designer.parameters import PAPER_CAR, PAPER_MASS_RANGE, QuarterCar
+
+PAPER_VERTEX_SPRUNG_MASS_KG = (PAPER_MASS_RANGE.max_kg, PAPER_MASS_RANGE.min_kg)
 
 
 def test_vertex_weights_are_affine_in_inverse_mass_and_one_at_each_vertex():
