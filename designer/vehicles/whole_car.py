@@ -108,7 +108,7 @@ from designer.vehicles.quarter_car import Vehicle
 from suite import files
 from suite.errors import InputError
 
-KINDS = ("half", "full")
+_KINDS = ("half", "full")
 FULL_CAR_CORNERS = ("front_left", "front_right", "rear_left", "rear_right")
 HALF_CAR_CORNERS = ("front", "rear")
 _AXLES = ("front", "rear")
@@ -359,8 +359,8 @@ class WholeCar(VehicleExtras):
     load_cases: tuple[LoadCase, ...] = ()
 
     def __post_init__(self) -> None:
-        if self.kind not in KINDS:
-            raise ParameterError(f"kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
+        if self.kind not in _KINDS:
+            raise ParameterError(f"kind must be one of {', '.join(_KINDS)}, got {self.kind!r}")
         positive = ["sprung_mass_kg", "pitch_inertia_kg_m2", "cg_to_front_axle_m",
                     "cg_to_rear_axle_m", "cg_height_m", "wheel_radius_m"]
         if self.is_full:
@@ -667,7 +667,7 @@ def whole_car_from_tables(data: dict, *, source: str) -> WholeCar:
     kind = files.string(body.get("kind"), f"{where} kind") if "kind" in body else None
     if kind is None:
         raise InputError(f"{where}: missing key 'kind' (\"half\" or \"full\")")
-    if kind not in KINDS:
+    if kind not in _KINDS:
         raise InputError(f"{where} kind must be \"half\" or \"full\", got {kind!r}")
     full = kind == "full"
     known = _BODY_REQUIRED | _BODY_OPTIONAL | _AXLES_SET | (_BODY_FULL_ONLY if full else set())
