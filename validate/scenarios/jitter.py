@@ -496,14 +496,19 @@ def run_jitter(sweep: JitterSweep, *, progress: Callable[[str], None] | None = N
         if progress:
             progress(f"jitter amplitude {amplitude * 1e3:g} ms: {len(holding)} series")
         profiles = [s.profile(series, amplitude) for series in holding]
-        each = [LoopExtensions(delay_profile=p) for p in profiles]  # one per simulation
-        controllers = [by_name[d] for d, _, _, _ in holding]
-        masses = [m for *_, m in holding]
+        # Series that run the same loop here (at amplitude 0 every kind is the constant delay
+        # base_delay_s) are simulated once: a simulation's numbers do not depend on its batch.
+        keys = [(d, m, p) for (d, _, _, m), p in zip(holding, profiles, strict=True)]
+        runs_of = {key: u for u, key in enumerate(dict.fromkeys(keys))}
+        sim_of = [runs_of[key] for key in keys]
+        each = [LoopExtensions(delay_profile=p) for _, _, p in runs_of]  # one per simulation
+        controllers = [by_name[d] for d, _, _ in runs_of]
+        masses = [m for _, m, _ in runs_of]
         # random roads: every series on every road
         r_ctrl = [c for c in controllers for _ in range(s.n_roads)]
         r_mass = [m for m in masses for _ in range(s.n_roads)]
         r_prof = [e for e in each for _ in range(s.n_roads)]
-        r_road = [sampled[j] for _ in holding for j in range(s.n_roads)]
+        r_road = [sampled[j] for _ in runs_of for j in range(s.n_roads)]
         zero = np.zeros(len(r_ctrl), dtype=int)
         runs = {}
         for model in MODELS:
@@ -513,17 +518,17 @@ def run_jitter(sweep: JitterSweep, *, progress: Callable[[str], None] | None = N
                 rr = rollout_mujoco_batch([models[m] for m in r_mass], law_r, r_road,
                                           delay_steps=zero, extensions=r_prof)
                 bb = rollout_mujoco_batch([models[m] for m in masses], law_b,
-                                          [bump_road] * len(holding),
-                                          delay_steps=zero[:len(holding)], extensions=each)
+                                          [bump_road] * len(runs_of),
+                                          delay_steps=zero[:len(runs_of)], extensions=each)
             else:
                 rr = rollout_linear_batch([cars[m] for m in r_mass], law_r, r_road,
                                           delay_steps=zero, extensions=r_prof)
                 bb = rollout_linear_batch([cars[m] for m in masses], law_b,
-                                          [bump_road] * len(holding),
-                                          delay_steps=zero[:len(holding)], extensions=each)
+                                          [bump_road] * len(runs_of),
+                                          delay_steps=zero[:len(runs_of)], extensions=each)
             runs[model] = (rr, bb)
         still = []
-        for i, series in enumerate(holding):
+        for series, profile, i in zip(holding, profiles, sim_of, strict=True):
             design, kind, rate, m = series
             car = cars[m]
             per_model = {}
@@ -559,7 +564,7 @@ def run_jitter(sweep: JitterSweep, *, progress: Callable[[str], None] | None = N
                         [_l2_gain(rr.sprung_accel_m_per_s2[j], r_road[j]) for j in sims]
                         + [_l2_gain(bb.sprung_accel_m_per_s2[i], bump_road)]))
             age = max(p.max_applied_delay_s for p in per_model.values()) + dt
-            point = JitterPoint(design, m, kind, rate, amplitude, profiles[i], per_model,
+            point = JitterPoint(design, m, kind, rate, amplitude, profile, per_model,
                                 time_varying_certificate(by_name[design], car, m, age))
             points.append(point)
             if point.failure is None:
