@@ -145,7 +145,7 @@ def exact_whole_car(vertices: Sequence[Vertex], delay_s: Sequence[float]) -> Who
     return WholeCarExact(tuple(v.label for v in vertices), delays, h, peak, sa, margins)
 
 
-def check_certificate(gamma1: float, grid: WholeCarExact, *, what: str) -> None:
+def _check_certificate(gamma1: float, grid: WholeCarExact, *, what: str) -> None:
     """CertificateError if a certified gamma_1 lies below the exact H-inf norm of a loop it
     covers, or a covered loop is unstable at a delay of the grid."""
     if not math.isfinite(gamma1):
@@ -207,7 +207,7 @@ def certify_whole_car(car, gains, *, delay_bound_s: float | None = None,
     exact = exact_whole_car(loops, np.linspace(0.0, tau, exact_delays)) if exact_delays else None
     for c, a in zip(certs, range(len(loops)), strict=True):
         if exact is not None and c.is_feasible:
-            check_certificate(c.gamma1, WholeCarExact(
+            _check_certificate(c.gamma1, WholeCarExact(
                 exact.labels[a:a + 1], exact.delay_s, exact.hinf[a:a + 1],
                 exact.peak_rad_per_s[a:a + 1], exact.spectral_abscissa[a:a + 1],
                 exact.delay_margin_s[a:a + 1]), what=f"{car.name} {c.labels[0]}")
