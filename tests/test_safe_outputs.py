@@ -305,9 +305,11 @@ def test_two_hundred_controller_files_run_into_one_capped_recording_name(tmp_pat
     for k in range(200):
         path = tmp_path / "controllers" / f"c{k:03d}.json"
         path.parent.mkdir(exist_ok=True)
+        # Discrete on the bump's own step: no matrix exponential per file (5 of the 7 s of a
+        # continuous law's run went to 400 of them); the names are what this test is about.
         path.write_text(json.dumps({"kind": "lti", "name": f"lti{k:03d}", "C_y": [[1, 0, 0, 0]],
-                                    "A": [[-10.0]], "B": [[1.0]], "C": [[0.0]], "D": [[0.0]],
-                                    "dt_s": None}))
+                                    "A": [[0.95]], "B": [[1.0]], "C": [[0.0]], "D": [[0.0]],
+                                    "dt_s": float(FAST_BUMP[-1])}))
         paths += ["--gains", str(path)]
     code, out, err = run("validate", [*FAST_BUMP, "--controller", "passive", *paths], capsys)
     assert code == EXIT_OK, err[-2000:]
@@ -383,7 +385,9 @@ def test_an_output_that_is_an_input_by_another_name_is_refused(prog, argv, optio
             output = stack.enter_context(bind_mount(folder, tmp_path / "alias")) / source.name
         full = [a.replace("{input}", str(source)) for a in argv] + [str(output)]
         code, out, err = run(prog, full, capsys)
-        one_line_error(code, err, f"is the same file as {option}")
+        # --gains is the older spelling of --controller-file: refusals name the option itself
+        named = "--controller-file" if option == "--gains" else option
+        one_line_error(code, err, f"is the same file as {named}")
     assert source.read_text() == CONTENT[kind]  # the input is untouched
 
 
@@ -412,7 +416,8 @@ def test_an_input_reached_through_a_bind_mount_is_not_replaced_with_its_folder(t
 
 # -- 4. Two runs on one --out --------------------------------------------------------------------
 
-def test_a_second_run_on_the_same_folder_refuses_in_one_line_and_neither_leaves_a_mix(tmp_path):
+def test_a_second_run_on_the_same_folder_refuses_in_one_line_and_neither_leaves_a_mix(
+        tmp_path, capsys):
     out = earlier_output(tmp_path / "report", "validate report", names=("report.md",))
     before = tree(out)
     first = subprocess.Popen([str(BIN / "validate"), "report", "--reduced", "--out", str(out)],
@@ -420,15 +425,18 @@ def test_a_second_run_on_the_same_folder_refuses_in_one_line_and_neither_leaves_
     try:
         line = first.stderr.readline()  # the work has started: the folder is claimed
         assert line.startswith("  "), line
+        # Held mid-work (it neither finishes first on a loaded machine nor burns CPU meanwhile)
+        first.send_signal(signal.SIGSTOP)
         assert (tmp_path / ".report.lock").exists()
-        second = subprocess.run([str(BIN / "validate"), "report", "--reduced", "--out", str(out)],
-                                capture_output=True, text=True, timeout=300)
-        assert second.returncode == EXIT_BAD_INPUT, second.stderr
-        lines = second.stderr.strip().splitlines()
+        # The second run, in this process: another process than the one holding the lock
+        code, stdout, err = run("validate", ["report", "--reduced", "--out", str(out)], capsys)
+        assert code == EXIT_BAD_INPUT, err
+        lines = err.strip().splitlines()
         assert len(lines) == 1 and "another run is writing this folder" in lines[0], lines
-        assert second.stdout == ""
+        assert stdout == ""
     finally:
-        first.send_signal(signal.SIGINT)
+        first.send_signal(signal.SIGINT)  # pending until it runs again
+        first.send_signal(signal.SIGCONT)
         _, err = first.communicate(timeout=300)
     assert first.returncode == 130 and "Traceback" not in err, err
     assert tree(out) == before  # the earlier output as it was: no mix
