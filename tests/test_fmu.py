@@ -28,8 +28,10 @@ from suite.errors import EXIT_BAD_INPUT, EXIT_CONTROLLER_FAILED, EXIT_OK
 from validate.cli import main as validate_main
 
 MASS_KG = 320.0  # between the vertices: K(alpha) is interpolated, not a vertex gain
-DELAY_S = 0.02   # a delay through the history buffer: forces arrive 200 steps late
-COARSE_STEP_S = 1e-3  # the lti and map runs: a tenth of the bump's steps (CPU)
+DELAY_S = 0.02   # a delay through the history buffer: forces arrive 20 steps late
+# Every run of the FMUs on the bump: a tenth of the default step's steps (CPU); what is
+# compared (bit for bit, or to rounding) does not depend on the step.
+COARSE_STEP_S = 1e-3
 LTI_PERIOD_S = 5e-3  # 5 simulation steps of COARSE_STEP_S
 
 
@@ -164,9 +166,9 @@ def test_a_continuous_lti_controller_needs_its_control_period(tmp_path):
 def state_runs(fmus):
     """The published state gains on the bump, the static path and their exported FMU, each
     alone (the static path runs as it always does), on both models."""
-    static = validate.bump(["state"], mass_kg=MASS_KG, delay_s=DELAY_S)
-    fmu = validate.bump([_controller(fmus, "state"), _controller(fmus, "state3")],
-                        mass_kg=MASS_KG, delay_s=DELAY_S)
+    run = dict(mass_kg=MASS_KG, delay_s=DELAY_S, timestep_s=COARSE_STEP_S)
+    static = validate.bump(["state"], **run)
+    fmu = validate.bump([_controller(fmus, "state"), _controller(fmus, "state3")], **run)
     return static.outcomes[0], *fmu.outcomes
 
 
@@ -183,7 +185,7 @@ def test_the_state_feedback_fmu_applies_the_static_paths_forces_bit_for_bit(stat
     assert peaks[0] == peaks[1]  # the bump's peaks, bit for bit
     # the delay is there: the first non-zero force acts DELAY_S after the first command
     first_cmd = np.flatnonzero(static.commanded_force_n)[0]
-    assert np.flatnonzero(static.actuator_force_n)[0] == first_cmd + round(DELAY_S / 1e-4)
+    assert np.flatnonzero(static.actuator_force_n)[0] == first_cmd + round(DELAY_S / COARSE_STEP_S)
 
 
 def test_an_lti_fmu_is_stepped_at_its_control_period_and_matches_the_suites_lti(fmus):
@@ -306,7 +308,8 @@ def test_the_state_fmu_drives_every_corner_of_a_half_car_as_the_static_gains_do(
     out = tmp_path / "half.json"
     code = validate_main(["bump", "--vehicle", "paper-half-car", "--controller", "state",
                           "--gains", str(fmus["dir"] / "state.json"), "--fmu-controller",
-                          str(fmus["state"].path), "--no-recording", "--json", str(out)])
+                          str(fmus["state"].path), "--timestep-s", str(COARSE_STEP_S),
+                          "--no-recording", "--json", str(out)])
     assert code == EXIT_OK, capsys.readouterr().err
     results = json.loads(out.read_text())["results"]
     peaks = {}
