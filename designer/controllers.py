@@ -794,7 +794,7 @@ def check_fmus_mapped(specs: Sequence[Any], fmus: Sequence[str | os.PathLike]) -
     used = [s.factory.program.path for s in specs if isinstance(s, FMUController)]
     for f in fmus:
         if not any(_same_file(f, u) for u in used):
-            raise InputError(f"--fmu-controller {os.fspath(f)!r}: no --gains file of kind fmu "
+            raise InputError(f"--fmu-controller {os.fspath(f)!r}: no --controller-file of kind fmu "
                              f"maps it (its inputs, output and C_y: designer export-fmu "
                              f"--mapping FILE writes one)")
 

@@ -251,7 +251,7 @@ def test_the_opt_in_names_the_very_file_the_mapping_maps(fmus, tmp_path, capsys)
     spec = load_controller(fmus["dir"] / "state.json", fmus=[link])
     assert spec.kind == "fmu"
     code, _, err = _bump(["--fmu-controller", str(fmus["state"].path)], capsys)
-    assert code == EXIT_BAD_INPUT and "no --gains file of kind fmu maps it" in err, err
+    assert code == EXIT_BAD_INPUT and "no --controller-file of kind fmu maps it" in err, err
 
 
 def test_wrong_variable_names_are_exit_2_before_any_work(fmus, tmp_path, capsys):
@@ -300,7 +300,7 @@ def test_every_command_that_takes_fmu_controller_uses_it(fmus, capsys):
                  ["compare", "--fmu-controller", fmu]):
         code = validate_main([*argv, "--no-recording"] if argv[0] != "compare" else argv)
         err = capsys.readouterr().err
-        assert code == EXIT_BAD_INPUT and "no --gains file of kind fmu maps it" in err, (argv, err)
+        assert code == EXIT_BAD_INPUT and "no --controller-file of kind fmu maps it" in err, (argv, err)
 
 
 def test_the_state_fmu_drives_every_corner_of_a_half_car_as_the_static_gains_do(fmus, tmp_path,

@@ -221,7 +221,7 @@ def test_csv_equal_to_another_output_or_an_input_is_refused_before_any_work(file
     one_line_error(*run("validate", ["random", "--mass", "256", "--tests", "1", "--recording",
                                      str(rec), "--csv", str(rec)], capsys)[::2],
                    "--csv", "is the same file as --recording")
-    for option, path in (("--vehicle", files["suv"]), ("--gains", files["suv-gains"])):
+    for option, path in (("--vehicle", files["suv"]), ("--controller-file", files["suv-gains"])):
         before = path.read_bytes()
         one_line_error(*run("validate", ["bump", "--vehicle", str(files["suv"]), "--mass", "460",
                                          "--gains", str(files["suv-gains"]), *BUMP,
