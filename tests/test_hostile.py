@@ -174,7 +174,7 @@ def test_an_output_that_is_an_input_or_another_output_is_refused(tmp_path, capsy
          "is the same file as --controller-file"),
         ("validate", ["random", "--mass", "256", "--gains", str(g), "--recording", str(g)],
          "is the same file as --controller-file"),
-        ("designer", ["certify", "--gains", str(g), "--json", str(g)], "same file as --gains"),
+        ("designer", ["certify", "--gains", str(g), "--json", str(g)], "same file as --controller-file"),
     ]
     (tmp_path / "C.json").write_text("[[1, 0, 0, 0], [0, 0, 1, 0]]")
     cases.append(("designer", ["design", "--C", str(tmp_path / "C.json"), "--out",
