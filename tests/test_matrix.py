@@ -189,11 +189,15 @@ def command_line(command, cset, car, f, out, key):
         return ([command, *vehicle, *ctrl, size, *small, "--out", str(out / "d")],
                 out / "d" / f"{command}.json")
     if command == "compare":
-        # One mass (the range's light end): compare's bumps run at 0.1 ms, and a second mass
-        # doubles the cell for nothing the matrix asks (every controller with numbers).
+        # One mass (the range's light end) and one delay (the bound): compare's bumps run at
+        # 0.1 ms, and each further mass or delay adds a share of the cell for nothing the
+        # matrix asks (every controller with numbers). The default delays (0, half the bound
+        # and the bound, chosen on the time grid) on the file car's 35 ms bound in one cell.
         masses = [] if car.whole else ["--masses", f"{lo:g}"]
-        return (["compare", *vehicle, *ctrl, *masses, "--tests", "1", "--out", str(out / "d")],
-                out / "d" / "compare.json")
+        delays = [] if (key, cset) in COMPARE_DEFAULT_DELAYS else [
+            "--delays-ms", f"{car.delay_bound_ms:g}"]
+        return (["compare", *vehicle, *ctrl, *masses, *delays, "--tests", "1", "--out",
+                 str(out / "d")], out / "d" / "compare.json")
     if command == "certify":
         return (["certify", *vehicle, *ctrl, "--json", str(out / "c.json")], out / "c.json")
     raise AssertionError(command)
@@ -226,6 +230,8 @@ SWEEPS = ("report", "envelope", "jitter")
 # compare's cells in the default set: every car and every kind of controller file once.
 COMPARE_IN_DEFAULT_SET = {("paper", "static"), ("file", "pair"), ("preset", "python"),
                           ("preset", "lti")}
+# The compare cells that run the default delays; the others run the bound alone.
+COMPARE_DEFAULT_DELAYS = {("file", "pair")}
 # envelope's and report's (quarter cars; their whole-car refusals all run): every car and
 # every controller set once, the rest with `-m slow` (envelope --smoke is 5-30 s of CPU a
 # cell on the 2-core machine, report --smoke 1-15 s; 10 cells of each left the default set).
@@ -390,10 +396,11 @@ def test_api_cell(files, entry, key, cset):
         result = validate.random_road(["passive", *ctrls], vehicle=f["vehicle"], delay_s=delay_s,
                                       n_roads=1, **where)
     elif entry == "compare":
-        # One mass, as the command line's compare cells (a second and third mass tripled the
-        # cell, 40 s, for nothing it checks: every controller with numbers).
+        # One mass and one delay, as the command line's compare cells (a second and third
+        # mass tripled the cell, 40 s, for nothing it checks: every controller with numbers).
         masses = None if car.whole else (lo,)
-        result = validate.compare(ctrls, vehicle=f["vehicle"], masses_kg=masses, n_roads=1)
+        result = validate.compare(ctrls, vehicle=f["vehicle"], masses_kg=masses,
+                                  delays_s=(delay_s,), n_roads=1)
     else:
         for path in ctrls:
             cert = designer.certify(path, vehicle=f["vehicle"])
