@@ -87,7 +87,9 @@ def _first_order_skyhook(c_n_s_per_m: float = 2500.0, tf_s: float = 0.01) -> LTI
 
 @pytest.mark.parametrize("delay_s", [0.0, 0.03])
 def test_a_first_order_dynamic_controller_agrees_between_mujoco_and_linear(delay_s):
-    result = validate.bump([_first_order_skyhook()], mass_kg=320.0, delay_s=delay_s)
+    # On 1 ms steps: the models agree to ~2e-8 there (1e-12 on 0.1 ms), at a tenth of the cost
+    result = validate.bump([_first_order_skyhook()], mass_kg=320.0, delay_s=delay_s,
+                           timestep_s=1e-3)
     outcome = result.outcomes[0]
     assert outcome.diverged is None and outcome.controller.kind == "lti"
     for q in QUANTITIES:
