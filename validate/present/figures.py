@@ -32,39 +32,39 @@ from validate.scenarios.random import RandomResult
 from validate.sim.roads import RandomRoad
 
 # A mass's colour by its rank among the run's masses (lightest first); more masses than
-# colours here take evenly spaced colours of MANY_MASSES_COLORMAP.
-MASS_PALETTE = ("tab:red", "tab:green", "tab:blue", "tab:orange", "tab:purple", "tab:brown")
-MANY_MASSES_COLORMAP = "viridis"
+# colours here take evenly spaced colours of _MANY_MASSES_COLORMAP.
+_MASS_PALETTE = ("tab:red", "tab:green", "tab:blue", "tab:orange", "tab:purple", "tab:brown")
+_MANY_MASSES_COLORMAP = "viridis"
 # Colours of controllers other than passive (gray), state (red) and output (blue).
 OTHER_CONTROLLER_COLORS = ("tab:green", "tab:orange", "tab:purple", "tab:brown", "tab:pink",
                            "tab:olive", "tab:cyan")
 # Line styles of the controllers of one panel, by their place in the run.
-CONTROLLER_LINESTYLES = ("-", ":", "--", "-.")
+_CONTROLLER_LINESTYLES = ("-", ":", "--", "-.")
 # Characters per inch of figure width a suptitle at the default font takes (measured: DejaVu
 # Sans 12 pt is ~11 characters per inch), so a long title is wrapped instead of cut.
-TITLE_CHARS_PER_INCH = 11
+_TITLE_CHARS_PER_INCH = 11
 MODEL_STYLE = {"mujoco": dict(linestyle="-", linewidth=2.5, alpha=0.5),
                "linear": dict(linewidth=0.9, dashes=(3, 2))}
-CONTROLLER_TITLES = {"state": "full state feedback", "output": "static output feedback"}
-BUMP_PANELS = (("sprung_accel_m_per_s2", "sprung mass acceleration [m/s$^2$]"),
-               ("suspension_deflection_m", "suspension deflection $x_1$ [m]"),
-               ("tyre_deflection_m", "tyre deflection $x_2$ [m]"),
-               ("actuator_force_n", "active force $u$ [N]"))
-FORMATS = ("png", "pdf")
-DPI = 150
-MAX_PLOT_POINTS = 3000
+_CONTROLLER_TITLES = {"state": "full state feedback", "output": "static output feedback"}
+_BUMP_PANELS = (("sprung_accel_m_per_s2", "sprung mass acceleration [m/s$^2$]"),
+                ("suspension_deflection_m", "suspension deflection $x_1$ [m]"),
+                ("tyre_deflection_m", "tyre deflection $x_2$ [m]"),
+                ("actuator_force_n", "active force $u$ [N]"))
+_FORMATS = ("png", "pdf")
+_DPI = 150
+_MAX_PLOT_POINTS = 3000
 # Markers of the linear model per line: enough to follow the curve, few enough to see it.
-LINEAR_MARKERS = 60
+_LINEAR_MARKERS = 60
 
 
 def mass_colors(masses_kg: Sequence[float]) -> dict[float, object]:
     """A distinct colour per mass, by its rank in the run (lightest first)."""
     masses = sorted({float(m) for m in masses_kg})
-    if len(masses) <= len(MASS_PALETTE):
-        return dict(zip(masses, MASS_PALETTE, strict=False))
+    if len(masses) <= len(_MASS_PALETTE):
+        return dict(zip(masses, _MASS_PALETTE, strict=False))
     from matplotlib import colormaps
 
-    cmap = colormaps[MANY_MASSES_COLORMAP]
+    cmap = colormaps[_MANY_MASSES_COLORMAP]
     return {m: cmap(i / (len(masses) - 1)) for i, m in enumerate(masses)}
 
 
@@ -75,7 +75,7 @@ def _numbered(figure_number: int | None, title: str) -> str:
 
 def _suptitle(fig: Figure, title: str) -> None:
     """A figure title wrapped to the figure's width (a long one was cut at both ends)."""
-    width = max(20, int(fig.get_figwidth() * TITLE_CHARS_PER_INCH))
+    width = max(20, int(fig.get_figwidth() * _TITLE_CHARS_PER_INCH))
     fig.suptitle("\n".join(textwrap.fill(line, width) for line in title.split("\n")))
 
 
@@ -85,7 +85,7 @@ def _lay_out_once(fig: Figure) -> None:
     (a quarter of a report figure's time went to laying out the PDF as the PNG had been)."""
     if fig.get_layout_engine() is None:
         return
-    fig.set_dpi(DPI)
+    fig.set_dpi(_DPI)
     fig.draw_without_rendering()
     fig.set_layout_engine(None)
 
@@ -94,7 +94,7 @@ def png_bytes(fig: Figure) -> bytes:
     """The figure as PNG bytes (for a recording)."""
     _lay_out_once(fig)
     buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=DPI)
+    fig.savefig(buffer, format="png", dpi=_DPI)
     return buffer.getvalue()
 
 
@@ -104,16 +104,16 @@ def save_figure(fig: Figure, out_dir: str | os.PathLike, name: str) -> list[Path
     out_dir.mkdir(parents=True, exist_ok=True)
     _lay_out_once(fig)
     paths = []
-    for ext in FORMATS:
+    for ext in _FORMATS:
         path = out_dir / f"{name}.{ext}"
-        fig.savefig(path, dpi=DPI)
+        fig.savefig(path, dpi=_DPI)
         paths.append(path)
     return paths
 
 
 def _stride(t: np.ndarray) -> int:
-    """Every how many samples to plot: at most MAX_PLOT_POINTS per line (no visible loss)."""
-    return max(1, t.size // MAX_PLOT_POINTS)
+    """Every how many samples to plot: at most _MAX_PLOT_POINTS per line (no visible loss)."""
+    return max(1, t.size // _MAX_PLOT_POINTS)
 
 
 def bump_figure(results_by_mass: Mapping[float, BumpResult], *, controller: str,
@@ -138,7 +138,7 @@ def bump_figure(results_by_mass: Mapping[float, BumpResult], *, controller: str,
             for model, traj in (("mujoco", o.mujoco), ("linear", o.linear)):
                 q = traj.quantities()
                 k = _stride(traj.time_s)
-                for ax, (key, _) in zip(axes, BUMP_PANELS, strict=True):
+                for ax, (key, _) in zip(axes, _BUMP_PANELS, strict=True):
                     if key == "actuator_force_n" and not active:
                         continue
                     if model == "mujoco":
@@ -146,7 +146,7 @@ def bump_figure(results_by_mass: Mapping[float, BumpResult], *, controller: str,
                                 linestyle="-" if active else "--",
                                 linewidth=1.8 if active else 1.2, alpha=1.0 if active else 0.7)
                     else:
-                        m = max(1, traj.time_s.size // LINEAR_MARKERS)
+                        m = max(1, traj.time_s.size // _LINEAR_MARKERS)
                         ax.plot(traj.time_s[::m], q[key][::m], linestyle="none", marker="+",
                                 markersize=5, color=color[mass], alpha=0.9 if active else 0.6)
     if z_max is not None:
@@ -154,7 +154,7 @@ def bump_figure(results_by_mass: Mapping[float, BumpResult], *, controller: str,
             axes[1].axhline(sign * z_max, color="black", linewidth=1.0, linestyle=":")
         axes[1].annotate("±z_max", xy=(1.0, z_max), xycoords=("axes fraction", "data"),
                          xytext=(-4, -10), textcoords="offset points", ha="right", fontsize=8)
-    for ax, (_, ylabel) in zip(axes, BUMP_PANELS, strict=True):
+    for ax, (_, ylabel) in zip(axes, _BUMP_PANELS, strict=True):
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
     for ax in axes[2:]:
@@ -168,7 +168,7 @@ def bump_figure(results_by_mass: Mapping[float, BumpResult], *, controller: str,
                          label="linear model (markers)")])
     fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8)
     fig.suptitle(_numbered(figure_number, f"bump response, "
-                           f"{CONTROLLER_TITLES.get(controller, controller)}, tau = {delay_ms:g} ms"))
+                           f"{_CONTROLLER_TITLES.get(controller, controller)}, tau = {delay_ms:g} ms"))
     return fig
 
 
@@ -194,7 +194,7 @@ def rms_ratio_figure(result: RandomResult, *, controller: str,
     ax.set_ylabel("rms ratio active / passive, sprung acceleration")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
-    ax.set_title(_numbered(figure_number, f"{CONTROLLER_TITLES.get(controller, controller)}, road "
+    ax.set_title(_numbered(figure_number, f"{_CONTROLLER_TITLES.get(controller, controller)}, road "
                            f"{s.road_class}, {s.speed_m_per_s * 3.6:g} km/h, {s.n_roads} roads"),
                  fontsize=9)
     return fig
@@ -227,7 +227,7 @@ def psd_figure(result: RandomResult, *, controller: str, delay_s: float,
         ax.grid(True, which="both", alpha=0.3)
     axes[0].set_ylabel("PSD of sprung acceleration [(m/s$^2$)$^2$/Hz]")
     axes[0].legend(fontsize=8)
-    _suptitle(fig, _numbered(figure_number, f"{CONTROLLER_TITLES.get(controller, controller)}, "
+    _suptitle(fig, _numbered(figure_number, f"{_CONTROLLER_TITLES.get(controller, controller)}, "
                              f"road {s.road_class}, {s.speed_m_per_s * 3.6:g} km/h, tau = "
                              f"{delay_s * 1e3:g} ms, mean of {s.n_roads} one-period "
                              f"periodograms (lines at v0/L)"))
@@ -235,9 +235,9 @@ def psd_figure(result: RandomResult, *, controller: str, delay_s: float,
 
 
 # The three boundaries a MuJoCo marker can hit first, and how each is drawn.
-ENVELOPE_BOUNDARIES = (("linear_suspension_height_m", "-", "|x1| = z_max"),
-                       ("linear_tyre_height_m", "--", "lift-off"),
-                       ("linear_saturation_height_m", ":", "force limit"))
+_ENVELOPE_BOUNDARIES = (("linear_suspension_height_m", "-", "|x1| = z_max"),
+                        ("linear_tyre_height_m", "--", "lift-off"),
+                        ("linear_saturation_height_m", ":", "force limit"))
 
 
 def envelope_figure(points: Sequence, *, length_m: float) -> Figure:
@@ -259,7 +259,7 @@ def envelope_figure(points: Sequence, *, length_m: float) -> Figure:
         for mass in masses:
             ps = sorted((p for p in rows if p.sprung_mass_kg == mass), key=lambda p: p.speed_m_per_s)
             v = [3.6 * p.speed_m_per_s for p in ps]
-            for attr, style, _ in ENVELOPE_BOUNDARIES:
+            for attr, style, _ in _ENVELOPE_BOUNDARIES:
                 heights = [getattr(p, attr) for p in ps]
                 if any(np.isfinite(h) for h in heights):
                     ax.plot(v, heights, linestyle=style, color=color[mass], linewidth=1.3)
@@ -272,12 +272,12 @@ def envelope_figure(points: Sequence, *, length_m: float) -> Figure:
                     [p.guaranteed_height_m for p in guarantee], "k-", linewidth=2.2)
         ax.set_yscale("log")
         ax.set_xlabel("speed $v_0$ [km/h]")
-        ax.set_title(CONTROLLER_TITLES.get(controller, controller))
+        ax.set_title(_CONTROLLER_TITLES.get(controller, controller))
         ax.grid(True, which="both", alpha=0.3)
     axes[0].set_ylabel(f"bump height $a$ [m] (l = {length_m:g} m)")
     handles = ([Line2D([], [], color=color[m], linewidth=2, label=f"{m:g} kg") for m in masses]
                + [Line2D([], [], color="gray", linestyle=st, label=f"linear: {name}")
-                  for _, st, name in ENVELOPE_BOUNDARIES]
+                  for _, st, name in _ENVELOPE_BOUNDARIES]
                + [Line2D([], [], color="gray", linestyle="none", marker="o", mfc="none",
                          label="MuJoCo: first event"),
                   Line2D([], [], color="black", linewidth=2.2,
@@ -297,7 +297,7 @@ def robustness_figure(mass_rows: Sequence, delay_rows: Sequence, margins: Mappin
     fig = Figure(figsize=(11, 7), layout="constrained")
     axes = fig.subplots(2, 2)
     controllers = list(dict.fromkeys(r.controller for r in (*mass_rows, *delay_rows)))
-    styles = {c: CONTROLLER_LINESTYLES[i % len(CONTROLLER_LINESTYLES)]
+    styles = {c: _CONTROLLER_LINESTYLES[i % len(_CONTROLLER_LINESTYLES)]
               for i, c in enumerate(controllers)}
     color = mass_colors([r.sprung_mass_kg for r in (*mass_rows, *delay_rows)])
     for col, (rows, xkey, xlabel) in enumerate((
@@ -356,7 +356,7 @@ def random_envelope_figure(points: Sequence) -> Figure:
                     color=color[mass], label=f"{mass:g} kg")
         ax.set_yscale("log")
         ax.set_xlabel("speed $v_0$ [km/h]")
-        ax.set_title(CONTROLLER_TITLES.get(controller, controller))
+        ax.set_title(_CONTROLLER_TITLES.get(controller, controller))
         ax.grid(True, which="both", alpha=0.3)
     axes[0].set_ylabel(r"roughness $S_g(\Omega_0)$ at the first hard-limit break [m$^3$]")
     axes[-1].legend(fontsize=7)
@@ -451,22 +451,22 @@ def compare_figure(result) -> Figure:
 
 
 # Jitter series colours: one family per kind, darker for faster rates; the constant delay black.
-JITTER_COLORS = {"sinusoidal": ("#9ecae1", "#4292c6", "#08519c", "#08306b"),
-                 "sawtooth": ("#a1d99b", "#41ab5d", "#006d2c", "#00441b"),
-                 "random": ("#fdae6b", "#f16913", "#a63603", "#7f2704")}
+_JITTER_COLORS = {"sinusoidal": ("#9ecae1", "#4292c6", "#08519c", "#08306b"),
+                  "sawtooth": ("#a1d99b", "#41ab5d", "#006d2c", "#00441b"),
+                  "random": ("#fdae6b", "#f16913", "#a63603", "#7f2704")}
 
 
 # Room above the largest value a jitter series held, where the first failures are drawn.
-JITTER_HEADROOM = 1.15
+_JITTER_HEADROOM = 1.15
 # A jitter point inside the time-varying certificate: a dot on its series' MuJoCo line.
-INSIDE_STYLE = dict(marker="o", markersize=5, markeredgecolor="black", markeredgewidth=0.6,
-                    linestyle="none", zorder=4)
+_INSIDE_STYLE = dict(marker="o", markersize=5, markeredgecolor="black", markeredgewidth=0.6,
+                     linestyle="none", zorder=4)
 
 
 def _jitter_color(kind: str, rate_hz: float | None, rates: Sequence[float]) -> str:
     if kind == "constant":
         return "black"
-    shades = JITTER_COLORS.get(kind, ("tab:gray",))
+    shades = _JITTER_COLORS.get(kind, ("tab:gray",))
     i = sorted(rates).index(rate_hz) if rate_hz in rates else 0
     return shades[min(i, len(shades) - 1)]
 
@@ -500,7 +500,7 @@ def jitter_figure(result) -> Figure:
             # The axis spans what the series held: a failed point's response (an unstable
             # loop's bump peak reaches hundreds of m/s^2) would flatten everything else, so
             # it is drawn at the top edge when beyond it.
-            top = JITTER_HEADROOM * max([*held, 1.0 if quantity == "rms_ratio" else 0.0])
+            top = _JITTER_HEADROOM * max([*held, 1.0 if quantity == "rms_ratio" else 0.0])
             crosses = []
             for kind, rate in series_keys:
                 points = result.series(design, mass, kind, rate)
@@ -515,7 +515,7 @@ def jitter_figure(result) -> Figure:
                     inside = np.array([p.certificate is not None and p.certificate.inside
                                        for p in points])
                     if model == "mujoco" and inside.any():
-                        ax.plot(a_ms[inside], shown[inside], color=color, **INSIDE_STYLE)
+                        ax.plot(a_ms[inside], shown[inside], color=color, **_INSIDE_STYLE)
                 if points[-1].failure:
                     y = getattr(points[-1].models["mujoco"], quantity)
                     crosses.append((1e3 * points[-1].amplitude_s,
@@ -537,7 +537,7 @@ def jitter_figure(result) -> Figure:
             if i == len(rows) - 1:
                 ax.set_xlabel("jitter amplitude A [ms]")
             if j == 0:
-                ax.set_ylabel(f"{CONTROLLER_TITLES.get(design, design)}\n"
+                ax.set_ylabel(f"{_CONTROLLER_TITLES.get(design, design)}\n"
                               + ("RMS accel / passive" if quantity == "rms_ratio"
                                  else "bump peak accel [m/s$^2$]"))
     handles = [Line2D([], [], color=_jitter_color(k, r, s.rates_hz), linewidth=2.5,
@@ -549,7 +549,7 @@ def jitter_figure(result) -> Figure:
                 Line2D([], [], color="gray", linestyle=":", label="constant-delay margin")]
     certified = bool(result.inside_points)
     if certified:
-        handles.append(Line2D([], [], color="gray", **INSIDE_STYLE,
+        handles.append(Line2D([], [], color="gray", **_INSIDE_STYLE,
                               label="inside the time-varying certificate"))
     # Two legend entries per mass column fit the figure's width (a wider row was cut).
     fig.legend(handles=handles, loc="outside lower center",

@@ -12,16 +12,16 @@ from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 from validate.present.figures import _suptitle
 from validate.scenarios.frf import OUTPUT_UNITS, OUTPUTS, FrfResult
 
-OUTPUT_TITLES = {"sprung_accel_m_per_s2": "sprung acceleration z1",
-                 "suspension_deflection_m": "suspension deflection x1",
-                 "tyre_deflection_m": "tyre deflection x2"}
+_OUTPUT_TITLES = {"sprung_accel_m_per_s2": "sprung acceleration z1",
+                  "suspension_deflection_m": "suspension deflection x1",
+                  "tyre_deflection_m": "tyre deflection x2"}
 
 
 def _measured(ax, frequencies_hz, linear, mujoco, output: str, *, title: str) -> None:
     """The measured gains of both models as markers on one output's axes, and its labels."""
     ax.loglog(frequencies_hz, linear, "o", mfc="none", color="tab:blue", label="linear model")
     ax.loglog(frequencies_hz, mujoco, "x", color="tab:red", label="MuJoCo")
-    ax.set_title(f"{title}: {OUTPUT_TITLES[output]}", fontsize=9)
+    ax.set_title(f"{title}: {_OUTPUT_TITLES[output]}", fontsize=9)
     ax.set_ylabel(f"gain [{OUTPUT_UNITS[output]}]", fontsize=8)
     ax.set_xlabel("frequency [Hz]", fontsize=8)
     # frequencies at 1, 2 and 5 per decade, written plainly: a sweep within one decade

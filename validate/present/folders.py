@@ -30,7 +30,7 @@ def _write_markdown(path: Path, text: str) -> Path:
     return files.write_text(path, cli.printable(text))
 
 
-def report_figures(result: ReportResult) -> Iterator[tuple[str, str, F.Figure]]:
+def _report_figures(result: ReportResult) -> Iterator[tuple[str, str, F.Figure]]:
     """(label, file stem, figure) of every report figure, drawn one at a time, per active
     controller: its bumps at no delay and at the bound, its RMS ratio against the delay, its
     PSD. A static controller in the role of the paper's state or output feedback takes the
@@ -58,12 +58,12 @@ def report_figures(result: ReportResult) -> Iterator[tuple[str, str, F.Figure]]:
             result.random, controller=c.name, delay_s=cfg.psd_delay_s, figure_number=numbers[3])
 
 
-def write_figures(result: ReportResult, out_dir: Path) -> list[tuple[str, list[Path]]]:
-    """Every report figure (`report_figures`) and the robustness maps (PNG + PDF) under
+def _write_figures(result: ReportResult, out_dir: Path) -> list[tuple[str, list[Path]]]:
+    """Every report figure (`_report_figures`) and the robustness maps (PNG + PDF) under
     out_dir/figures; returns (label, paths) of each figure but the robustness maps."""
     fig_dir = out_dir / "figures"
     written = [(label, F.save_figure(fig, fig_dir, stem))
-               for label, stem, fig in report_figures(result)]
+               for label, stem, fig in _report_figures(result)]
     F.save_figure(F.robustness_figure(*result.robustness,
                                       delay_bound_s=result.config.vehicle.delay_bound_s,
                                       bump=result.config.bump()), fig_dir, "robustness")
@@ -75,7 +75,7 @@ def write_report(result: ReportResult, out_dir: str | os.PathLike, *, versions: 
     """Figures (PNG + PDF; none in a smoke-size run), report.md and report.json under out_dir
     (a folder being built, `suite.files.staged_folder`); returns every path."""
     out_dir = Path(out_dir)
-    figures = write_figures(result, out_dir) if result.config.figures else []
+    figures = _write_figures(result, out_dir) if result.config.figures else []
     md = _write_markdown(out_dir / "report.md", report_markdown(
         result, figures=figures, out_dir=out_dir, versions=versions, command=command,
         wall_time_s=wall_time_s))

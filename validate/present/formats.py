@@ -9,7 +9,7 @@ import textwrap
 TERMINAL_WIDTH = 100
 # Below this a relative difference rounds to 0.000 % (three decimals of a percent), and a
 # '-0.000 %' would say nothing: such values are written in e-notation.
-RELATIVE_PERCENT_FLOOR = 5e-6
+_RELATIVE_PERCENT_FLOOR = 5e-6
 
 
 def event_names(model: str, effects) -> dict[str, str]:
@@ -32,7 +32,7 @@ def relative(x: float | None) -> str:
         return "-"
     if x == 0.0:
         return "0"
-    if abs(x) < RELATIVE_PERCENT_FLOOR:
+    if abs(x) < _RELATIVE_PERCENT_FLOOR:
         return f"{x:+.1e}"
     return f"{100 * x:+.3f} %"
 

@@ -17,7 +17,7 @@ from validate.scenarios.report import ReportResult
 # A loop report's per-step series (estimate, scheduling mass, true mass, applied delay) go into
 # the JSON only when this short (1 s at 1 kHz); longer runs keep them in the recording, so a
 # --json of the 3 s bump at 1e-4 s stays a few hundred kB instead of several MB.
-JSON_SERIES_MAX_SAMPLES = 1001
+_JSON_SERIES_MAX_SAMPLES = 1001
 
 
 def _loop_json(report, *, lead_in_s: float = 0.0) -> dict[str, Any] | None:
@@ -27,7 +27,7 @@ def _loop_json(report, *, lead_in_s: float = 0.0) -> dict[str, Any] | None:
     its own lead-in)."""
     if report is None:
         return None
-    small = report.record.applied_index.size <= JSON_SERIES_MAX_SAMPLES
+    small = report.record.applied_index.size <= _JSON_SERIES_MAX_SAMPLES
     out = report.to_json_dict(series=small)
     if out["estimation"] is not None and lead_in_s:
         for segment in out["estimation"]["segments"]:
@@ -157,12 +157,12 @@ def report_json(result: ReportResult) -> dict[str, Any]:
     """report.json: every bump, the random roads, the certificates, the robustness maps."""
     return {"smoke": result.config.smoke, "bumps": [bump_json(b) for b in result.bumps.values()],
             "random": random_json(result.random), "certificates": result.certificates,
-            "robustness": robustness_json(*result.robustness),
+            "robustness": _robustness_json(*result.robustness),
             "timings_s": result.timings_s, "costs": result.costs}
 
 
-def robustness_json(mass_rows: Sequence[RobustnessRow], delay_rows: Sequence[RobustnessRow],
-                    margins: dict) -> dict:
+def _robustness_json(mass_rows: Sequence[RobustnessRow], delay_rows: Sequence[RobustnessRow],
+                     margins: dict) -> dict:
 
     """The robustness maps and exact delay margins as JSON."""
     def rows(rs):
@@ -199,7 +199,7 @@ def envelope_json(result: EnvelopeResult) -> dict[str, Any]:
             "gamma2": result.gamma2, "certified": result.certified,
             "actuator_force_limit_n": result.force_limit_n, "delay_s": result.delay_s,
             "envelope": env, "random_envelope": random_env,
-            **robustness_json(result.mass_rows, result.delay_rows, result.margins)}
+            **_robustness_json(result.mass_rows, result.delay_rows, result.margins)}
 
 
 def compare_json(result: CompareResult) -> dict[str, Any]:

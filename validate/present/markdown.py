@@ -52,16 +52,16 @@ def envelope_document(result: EnvelopeResult) -> str:
           if result.smoke else []),
         *(f"- {name}: {why}" for name, why in result.not_scaled.items()),
         *([""] if result.not_scaled else []),
-        envelope_markdown(result.points, gamma2=result.gamma2, certified=result.certified,
-                          force_limit_n=result.force_limit_n, delay_s=result.delay_s,
-                          length_m=result.bump.length_m),
-        random_envelope_markdown(result.random_points, gamma2=result.gamma2),
+        _envelope_markdown(result.points, gamma2=result.gamma2, certified=result.certified,
+                           force_limit_n=result.force_limit_n, delay_s=result.delay_s,
+                           length_m=result.bump.length_m),
+        _random_envelope_markdown(result.random_points, gamma2=result.gamma2),
         robustness_markdown(result.mass_rows, result.delay_rows, result.margins,
                             delay_bound_s=result.delay_bound_s, bump=result.bump)])
 
 
-def envelope_markdown(points, *, gamma2: float | None, certified: dict[str, bool | None],
-                      force_limit_n: float, delay_s: float, length_m: float) -> str:
+def _envelope_markdown(points, *, gamma2: float | None, certified: dict[str, bool | None],
+                       force_limit_n: float, delay_s: float, length_m: float) -> str:
     """The envelope as a markdown table per controller, with the findings spelled out."""
     lines = [f"## Bumps (eq. (43), l = {length_m:g} m)", "",
              f"MuJoCo effects: one-sided tyre, bump stops at +/- z_max, force limit "
@@ -106,8 +106,8 @@ def envelope_markdown(points, *, gamma2: float | None, certified: dict[str, bool
     return "\n".join(lines)
 
 
-ROBUSTNESS_COLUMNS = ["peak accel MuJoCo [m/s^2]", "linear", "RMS accel MuJoCo",
-                      "|x1|/z_max", "tyre load/static"]
+_ROBUSTNESS_COLUMNS = ["peak accel MuJoCo [m/s^2]", "linear", "RMS accel MuJoCo",
+                       "|x1|/z_max", "tyre load/static"]
 
 
 def robustness_markdown(mass_rows, delay_rows, margins, *, delay_bound_s: float, bump) -> str:
@@ -116,13 +116,13 @@ def robustness_markdown(mass_rows, delay_rows, margins, *, delay_bound_s: float,
     lines = [f"## Robustness (the bump a = {bump.height_m:g} m, l = {bump.length_m:g} m, "
              f"{3.6 * bump.speed_m_per_s:g} km/h; MuJoCo and linear)", "",
              "### Mass-estimate error: K(alpha) scheduled on m_s (1 + error)", ""]
-    lines += table(["controller", "m_s [kg]", "estimate [kg]", "error", *ROBUSTNESS_COLUMNS],
+    lines += table(["controller", "m_s [kg]", "estimate [kg]", "error", *_ROBUSTNESS_COLUMNS],
                    [[r.controller, f"{r.sprung_mass_kg:g}", f"{r.estimated_mass_kg:.1f}",
                      f"{100 * (r.estimated_mass_kg / r.sprung_mass_kg - 1.0):+.0f} %",
                      *_robustness_cells(r)] for r in mass_rows])
     lines += [f"### Delay beyond the {1e3 * delay_bound_s:g} ms design bound, up to the exact "
               f"delay margin", ""]
-    lines += table(["controller", "m_s [kg]", "delay [ms]", *ROBUSTNESS_COLUMNS],
+    lines += table(["controller", "m_s [kg]", "delay [ms]", *_ROBUSTNESS_COLUMNS],
                    [[r.controller, f"{r.sprung_mass_kg:g}", f"{r.delay_s * 1e3:g}",
                      *_robustness_cells(r)] for r in delay_rows])
     lines += ["Exact delay margins (designer.exact): " + (", ".join(
@@ -143,7 +143,7 @@ def _robustness_cells(r) -> list[str]:
             f"{r.suspension_ratio_mujoco:.3f}", f"{r.tyre_ratio_mujoco:.3f}"]
 
 
-def random_envelope_markdown(points, *, gamma2: float | None) -> str:
+def _random_envelope_markdown(points, *, gamma2: float | None) -> str:
     """The random-road envelope section of envelope.md."""
     lines = ["## Random roads (eqs. (44)-(45), worst of the seeded roads)", "",
              "Roughness S_g(Omega_0) in Table 3 units [m^3] at which the linear model first breaks "
@@ -173,7 +173,7 @@ def _fmt(q: str, v: float | None) -> str:
     return f"{v:.2f}" if q == "actuator_force_n" else f"{v:.4f}"
 
 
-def controller_heading(c) -> str:
+def _controller_heading(c) -> str:
     """How a controller is named in a heading: 'state feedback, paper-state-feedback' for a
     static file in a paper role, 'skyhook-py, a python controller' for any other."""
     if c.gains is not None and c.name in PAPER_TABLES:
@@ -229,7 +229,7 @@ def bump_tables_markdown(result: ReportResult) -> tuple[str, list[str], int]:
                                      relative(cmp.peak_relative_difference[q])])
         what = "peaks of the bump response"
         heading = (f"### {role} ({controller.name} feedback): {what}" if paper and role else
-                   f"### {controller_heading(controller)}: {what}" if not controller.is_passive
+                   f"### {_controller_heading(controller)}: {what}" if not controller.is_passive
                    else f"### passive: {what}")
         lines += [heading, ""]
         lines += table(["controller", "tau [ms]", "m_s [kg]", "quantity",
@@ -266,7 +266,7 @@ def random_markdown(result: ReportResult) -> tuple[str, list[str], list[str], li
                 if not (lin < 1 and mj < 1):
                     above.append(f"{m:g} kg {d * 1e3:g} ms")
             rows.append(cells)
-        lines += [f"### {fig + ' (' if fig != c.name else ''}{controller_heading(c)}"
+        lines += [f"### {fig + ' (' if fig != c.name else ''}{_controller_heading(c)}"
                   f"{')' if fig != c.name else ''}: RMS ratio active / passive of sprung "
                   f"acceleration", ""]
         lines += table(["tau [ms]", *(f"{m:g} kg {model}" for m in s.sprung_masses_kg
@@ -333,7 +333,7 @@ def random_markdown(result: ReportResult) -> tuple[str, list[str], list[str], li
         rows.append(["passive share of the power", "", *(
             f"{lo:.2f}-{hi:.2f}" for lo, hi in zip(share.min(axis=0), share.max(axis=0),
                                                     strict=True))])
-        lines += [f"### {fig + ' (' if fig != c.name else ''}{controller_heading(c)}"
+        lines += [f"### {fig + ' (' if fig != c.name else ''}{_controller_heading(c)}"
                   f"{')' if fig != c.name else ''}: PSD of sprung acceleration at tau = "
                   f"{PSD_DELAY_S * 1e3:g} ms, active/passive power per band (MuJoCo; linear)", ""]
         lines += table(["m_s [kg]", "body-mode peak passive / active [Hz]",
@@ -359,7 +359,7 @@ def random_markdown(result: ReportResult) -> tuple[str, list[str], list[str], li
     return "\n".join(lines), good, bad, notes
 
 
-def comfort_markdown(result: ReportResult) -> str:
+def _comfort_markdown(result: ReportResult) -> str:
     """ISO 2631-1 comfort on the bump: the paper's designs against passive, beside the
     paper's peak and RMS, at every mass and delay of Tables 2 and 4 (MuJoCo; the linear
     model's a_w differs by the last column)."""
@@ -395,7 +395,7 @@ def comfort_markdown(result: ReportResult) -> str:
     return "\n".join(lines) + "\n"
 
 
-def certificates_markdown(result: ReportResult) -> str:
+def _certificates_markdown(result: ReportResult) -> str:
     """The LMI certificate of each gain set, one line each."""
     lines = ["## LMI certificates (designer.lmi)", ""]
     for name, cert in result.certificates.items():
@@ -494,8 +494,8 @@ def report_markdown(result: ReportResult, *, figures: list[tuple[str, list[Path]
         f"{s.lead_in_s(s.controllers[-1]):g} s (active); roads shared by every case",
         "", "## Tables 2 and 4" if v.is_paper else "## Bump peaks", "", bump_md,
         "## Random roads: Figs. 5, 6, 9, 10" if v.is_paper else "## Random roads", "", random_md,
-        comfort_markdown(result),
-        certificates_markdown(result),
+        _comfort_markdown(result),
+        _certificates_markdown(result),
         robustness_markdown(*result.robustness, delay_bound_s=v.delay_bound_s, bump=bump)
         + ("\n![robustness](figures/robustness.png)\n" if result.config.figures else ""),
         "## Figures", "",
@@ -551,15 +551,15 @@ def compare_headline(result: CompareResult) -> list[str]:
     return lines
 
 
-LEADERBOARD_HEADER = ["rank", "controller", "kind", "verdict (up to the delay bound)",
-                      "RMS ratio MuJoCo (worst / mean)", "linear", "peak accel MuJoCo [m/s^2]",
-                      "bump VDV Wk MuJoCo [m/s^1.75]",
-                      "|x1|/z_max MuJoCo / linear", "tyre load/static MuJoCo / linear",
-                      "delay margin [ms]", "exact H-inf (tau <= bound)", "certified gamma1"]
+_LEADERBOARD_HEADER = ["rank", "controller", "kind", "verdict (up to the delay bound)",
+                       "RMS ratio MuJoCo (worst / mean)", "linear", "peak accel MuJoCo [m/s^2]",
+                       "bump VDV Wk MuJoCo [m/s^1.75]",
+                       "|x1|/z_max MuJoCo / linear", "tyre load/static MuJoCo / linear",
+                       "delay margin [ms]", "exact H-inf (tau <= bound)", "certified gamma1"]
 
 
-def leaderboard_rows(result: CompareResult) -> list[list[str]]:
-    """The leaderboard's cells, one row per controller in rank order (LEADERBOARD_HEADER)."""
+def _leaderboard_rows(result: CompareResult) -> list[list[str]]:
+    """The leaderboard's cells, one row per controller in rank order (_LEADERBOARD_HEADER)."""
     rows = []
     for rank, s in enumerate(result.standings, 1):
         margin = s.delay_margin_s
@@ -624,7 +624,7 @@ def compare_markdown(result: CompareResult, *, figure: str, versions: dict[str, 
         f"over the whole range {v.mass_range.min_kg:g}-{v.mass_range.max_kg:g} kg (n/a: a "
         "Python or discrete controller, judged by simulation only); the certified gamma1 is the "
         "LMI bound of eqs. (31)-(40) (n/a: not static gains).", "",
-        *table(LEADERBOARD_HEADER, leaderboard_rows(result)),
+        *table(_LEADERBOARD_HEADER, _leaderboard_rows(result)),
         f"![compare]({figure})", "",
         "## Every mass and delay", "",
         "Each cell MuJoCo / linear; the hard limits must stay below 1.", "",
@@ -649,7 +649,7 @@ def compare_markdown(result: CompareResult, *, figure: str, versions: dict[str, 
     return "\n".join(lines) + "\n"
 
 
-def jitter_failure_reason(point) -> str:
+def _jitter_failure_reason(point) -> str:
     """Why a jitter point fails, named: 'unstable', 'diverged', 'tyre lift-off (bump)',
     '|x1| >= z_max (bump)' (MuJoCo's verdict first, as JitterPoint.failure), '' if it holds."""
     for p in point.models.values():
@@ -707,10 +707,10 @@ def jitter_headline(result, *, vehicle_name: str) -> list[str]:
         failed = [x for x in failures if x[0] is not None]
         if failed:
             worst = min(failed, key=lambda x: (x[0].amplitude_s, x[1]))
-            reasons = sorted({jitter_failure_reason(f) for f, *_ in failed})
+            reasons = sorted({_jitter_failure_reason(f) for f, *_ in failed})
             text += (f"under jitter the first failure is at A = {ms(worst[0].amplitude_s)} ms "
                      f"({jitter_series_label(worst[2], worst[3])}, {worst[1]:g} kg: "
-                     f"{jitter_failure_reason(worst[0])}); failures seen: {', '.join(reasons)}")
+                     f"{_jitter_failure_reason(worst[0])}); failures seen: {', '.join(reasons)}")
         else:
             text += "no jitter series failed"
         series = dict.fromkeys((k, r) for _, _, k, r in failures)
@@ -785,7 +785,7 @@ def jitter_markdown(result, *, vehicle_name: str, figure: str | None,
             rows.append([
                 f"{m:g}", jitter_series_label(kind, rate),
                 f"{1e3 * f.amplitude_s:g}" if f else f"held to {top_ms:g}",
-                jitter_failure_reason(f) if f else "-",
+                _jitter_failure_reason(f) if f else "-",
                 f"{1e3 * max(v.max_applied_delay_s for v in f.models.values()):.0f}" if f else "-",
                 _margin_ms(result.constant_delay_margin_s[(design, m)]),
                 f"{1e3 * b.amplitude_s:g}" if b else f"never up to {top_ms:g}",

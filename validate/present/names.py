@@ -13,7 +13,7 @@ def _ms(value_s: float) -> str:
     return f"{value_s * 1e3:g}"
 
 
-def delay_profile_tag(profile) -> str:
+def _delay_profile_tag(profile) -> str:
     """A delay profile in a file name: '' for a constant delay (the delay is already in the
     name), e.g. '_sinusoidal10-50ms2Hz', '_random0-100ms-hold50pct-seed0',
     '_packet-loss20pct-seed3'."""
@@ -37,7 +37,7 @@ def delay_profile_tag(profile) -> str:
     return tag
 
 
-def load_events_tag(events) -> str:
+def _load_events_tag(events) -> str:
     """Load events in a file name, e.g. '_load+64kg@1s' or '_load+64kg@1-3s' (a ramp)."""
     parts = []
     for e in events:
@@ -50,10 +50,10 @@ def _extras(scenario: BumpScenario | RandomScenario) -> str:
     extras = "_effects" if scenario.effects.any else ""
     if scenario.estimated_mass_kg is not None:
         extras += f"_est{scenario.estimated_mass_kg:g}kg"
-    extras += delay_profile_tag(scenario.extensions.delay_profile)
+    extras += _delay_profile_tag(scenario.extensions.delay_profile)
     if scenario.extensions.mass_estimator is not None:
         extras += f"_est-{scenario.extensions.mass_estimator.name}"
-    return extras + load_events_tag(scenario.extensions.load_events)
+    return extras + _load_events_tag(scenario.extensions.load_events)
 
 
 def bump_recording_name(s: BumpScenario) -> str:

@@ -14,24 +14,24 @@ from validate.present import figures
 from validate.scenarios import results
 
 # What bump_plot draws by default: the four quantities of Tables 2 and 4, with their units.
-BUMP_QUANTITIES = {
+_BUMP_QUANTITIES = {
     "sprung_accel_m_per_s2": "sprung accel [m/s$^2$]",
     "suspension_deflection_m": "x1 suspension [m]",
     "tyre_deflection_m": "x2 tyre [m]",
     "actuator_force_n": "actuator force [N]",
 }
-LINE_STYLE = {"linear": "-", "mujoco": "--"}
+_LINE_STYLE = {"linear": "-", "mujoco": "--"}
 
 
 def bump_plot(result, *, quantities: Sequence[str] | None = None,
               controllers: Sequence[str] | None = None):
-    """One panel per quantity (default BUMP_QUANTITIES) against time [s]: every controller (or
+    """One panel per quantity (default _BUMP_QUANTITIES) against time [s]: every controller (or
     those named) in its own colour, the linear model solid and MuJoCo dashed, +/- z_max on x1;
     a Figure whose axes carry the units."""
-    quantities = list(quantities or BUMP_QUANTITIES)
-    unknown = [q for q in quantities if q not in BUMP_QUANTITIES]
+    quantities = list(quantities or _BUMP_QUANTITIES)
+    unknown = [q for q in quantities if q not in _BUMP_QUANTITIES]
     if unknown:
-        raise ValueError(f"quantities: unknown {unknown}; choose from {list(BUMP_QUANTITIES)}")
+        raise ValueError(f"quantities: unknown {unknown}; choose from {list(_BUMP_QUANTITIES)}")
     chosen = [result[name] for name in controllers] if controllers else list(result.outcomes)
     fig = figures.Figure(figsize=(8, 2.1 * len(quantities) + 0.6), layout="constrained")
     axes = fig.subplots(len(quantities), 1, sharex=True, squeeze=False)[:, 0]
@@ -42,12 +42,12 @@ def bump_plot(result, *, quantities: Sequence[str] | None = None,
                 continue
             series = outcome.series(model)
             for ax, q in zip(axes, quantities, strict=True):
-                ax.plot(series["time_s"], series[q], LINE_STYLE[model],
+                ax.plot(series["time_s"], series[q], _LINE_STYLE[model],
                         color=colors[k % len(colors)],
                         label=f"{outcome.name} ({'MuJoCo' if model == 'mujoco' else 'linear'})")
     s = result.scenario
     for ax, q in zip(axes, quantities, strict=True):
-        ax.set_ylabel(BUMP_QUANTITIES[q], fontsize=8)
+        ax.set_ylabel(_BUMP_QUANTITIES[q], fontsize=8)
         ax.grid(True, alpha=0.3)
         if q == "suspension_deflection_m":
             z_max = s.car.max_suspension_deflection_m
@@ -68,11 +68,11 @@ def random_plot(result):
     return figures.random_psd_figure(result)
 
 
-def compare_plot(result):
+def _compare_plot(result):
     """The leaderboard's figure (validate.present.figures.compare_figure)."""
     return figures.compare_figure(result)
 
 
 results.register_plot("bump", bump_plot)
 results.register_plot("random", random_plot)
-results.register_plot("compare", compare_plot)
+results.register_plot("compare", _compare_plot)

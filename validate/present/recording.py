@@ -50,7 +50,7 @@ from validate.scenarios.random import RandomResult
 from validate.sim.controllers import Controller
 from validate.sim.trajectory import Trajectory
 
-APPLICATION_ID = "suspension_validation"
+_APPLICATION_ID = "suspension_validation"
 # Panel titles: short, with units.
 # Panel titles, short, with the unit each quantity is plotted in (deflections in mm: tick
 # labels of a few digits read at a glance) and that unit's size in SI.
@@ -60,10 +60,10 @@ QUANTITY_TITLES = {
     "tyre_deflection_m": ("x2 tyre", "mm", 1e-3),
     "actuator_force_n": ("force u", "N", 1.0),
 }
-SHORT_NAMES = {"sprung_accel_m_per_s2": "accel", "suspension_deflection_m": "x1",
-               "tyre_deflection_m": "x2", "actuator_force_n": "u"}
-SI_UNIT = {"sprung_accel_m_per_s2": "m/s²", "suspension_deflection_m": "m",
-           "tyre_deflection_m": "m", "actuator_force_n": "N"}
+_SHORT_NAMES = {"sprung_accel_m_per_s2": "accel", "suspension_deflection_m": "x1",
+                "tyre_deflection_m": "x2", "actuator_force_n": "u"}
+_SI_UNIT = {"sprung_accel_m_per_s2": "m/s²", "suspension_deflection_m": "m",
+            "tyre_deflection_m": "m", "actuator_force_n": "N"}
 MODEL_STYLE = {"linear": ((80, 140, 215), 6.0, "linear (wide)"),
                "mujoco": ((250, 150, 50), 1.5, "MuJoCo (thin)")}
 # The overview's controllers, in tab order (the passive suspension first: neutral grey); no
@@ -71,7 +71,7 @@ MODEL_STYLE = {"linear": ((80, 140, 215), 6.0, "linear (wide)"),
 CONTROLLER_COLORS = ((200, 200, 200), (80, 190, 245), (120, 215, 100), (235, 195, 60),
                      (210, 120, 235), (245, 150, 200))
 OVERVIEW_WIDTH = 2.0
-DIFFERENCE_COLOR = (200, 200, 200)
+_DIFFERENCE_COLOR = (200, 200, 200)
 # Time series at 1 kHz, far above the 11 Hz wheel-hop mode: the plots lose nothing visible
 # (every reported number comes from the full-rate arrays) and a file stays a few MB.
 SERIES_RATE_HZ = 1000.0
@@ -79,16 +79,16 @@ SERIES_RATE_HZ = 1000.0
 BODY_FRAME_RATE_HZ = 200.0
 # Drawn sizes [m], the spacing of the controllers' cars along x, colours that read on the
 # viewer's dark background.
-CHASSIS_HALF_SIZE_M = (0.5, 0.35, 0.15)
-WHEEL_HALF_SIZE_M = (0.3, 0.1, 0.3)
-ROAD_HALF_SIZE_M = (0.4, 0.3, 0.02)
-CAR_SPACING_M = 1.5
-# The controllers' names float above the cars (static), in rows LABEL_ROW_M apart.
-LABEL_HEIGHT_M, LABEL_ROW_M, LABEL_ROWS = 1.35, 0.3, 3
-WHEEL_HEIGHT_M, CHASSIS_HEIGHT_M = 0.3, 0.9
-BODY_COLORS = {"chassis": (70, 140, 230), "wheel": (175, 175, 175), "road": (170, 150, 110)}
+_CHASSIS_HALF_SIZE_M = (0.5, 0.35, 0.15)
+_WHEEL_HALF_SIZE_M = (0.3, 0.1, 0.3)
+_ROAD_HALF_SIZE_M = (0.4, 0.3, 0.02)
+_CAR_SPACING_M = 1.5
+# The controllers' names float above the cars (static), in rows _LABEL_ROW_M apart.
+_LABEL_HEIGHT_M, _LABEL_ROW_M, _LABEL_ROWS = 1.35, 0.3, 3
+_WHEEL_HEIGHT_M, _CHASSIS_HEIGHT_M = 0.3, 0.9
+_BODY_COLORS = {"chassis": (70, 140, 230), "wheel": (175, 175, 175), "road": (170, 150, 110)}
 # SI prefixes for the difference panels: the largest |MuJoCo - linear| is shown in [1, 1000).
-PREFIXES = {1e-15: "f", 1e-12: "p", 1e-9: "n", 1e-6: "µ", 1e-3: "m", 1.0: ""}
+_PREFIXES = {1e-15: "f", 1e-12: "p", 1e-9: "n", 1e-6: "µ", 1e-3: "m", 1.0: ""}
 
 
 def _every(t: np.ndarray, rate_hz: float) -> np.ndarray:
@@ -107,7 +107,7 @@ def _series(rec: rr.RecordingStream, path: str, t: np.ndarray, values: np.ndarra
                     columns=rr.Scalars.columns(scalars=values[idx] / si_per_unit), recording=rec)
 
 
-def difference_scale(max_abs: float) -> float:
+def _difference_scale(max_abs: float) -> float:
     """The SI factor (1e-15 ... 1) that puts `max_abs` in [1, 1000); 1 for zero or large."""
     if not (math.isfinite(max_abs) and max_abs > 0):
         return 1.0
@@ -116,7 +116,7 @@ def difference_scale(max_abs: float) -> float:
 
 
 def _unit(unit: str, scale: float) -> str:
-    prefix = PREFIXES[min(PREFIXES, key=lambda s: abs(math.log10(s / scale)))]
+    prefix = _PREFIXES[min(_PREFIXES, key=lambda s: abs(math.log10(s / scale)))]
     return prefix + unit
 
 
@@ -133,19 +133,19 @@ FALLBACK_MANTISSA = 12.0
 LABEL_SPACING_PT = 22.0
 # The tab area of the default 1600x1000 window (less the top bar, the tab bar and the time
 # bar) and the part of a panel that is not plot (title bar, x-axis labels) [pt].
-TAB_HEIGHT_PT, PANEL_CHROME_PT = 900.0, 45.0
+_TAB_HEIGHT_PT, _PANEL_CHROME_PT = 900.0, 45.0
 # A panel never zooms below FLOOR_FRACTION of its quantity's physical scale (z_max, the static
 # load, g, ...): a signal that is zero to round-off (5e-17 rad of roll on a symmetric bump)
 # then draws as the flat line it is instead of filling the panel, while the logged values stay
 # as computed.
 FLOOR_FRACTION = 0.01
 GRAVITY_M_PER_S2 = 9.81
-LIMIT_COLOR = (230, 70, 70)
+_LIMIT_COLOR = (230, 70, 70)
 
 
 def plot_height_pt(share: float, rows: int) -> float:
     """The plot height [pt] of a panel in one of `rows` rows filling `share` of the tab."""
-    return TAB_HEIGHT_PT * share / rows - PANEL_CHROME_PT
+    return _TAB_HEIGHT_PT * share / rows - _PANEL_CHROME_PT
 
 
 def symmetric_range(max_abs: float, *, plot_height: float = 300.0,
@@ -164,7 +164,7 @@ def symmetric_range(max_abs: float, *, plot_height: float = 300.0,
     return (-bound, bound)
 
 
-def physical_scales(car) -> dict[str, float]:
+def _physical_scales(car) -> dict[str, float]:
     """Per quantity the physical scale its panel's floor is a fraction of [SI]: g, z_max, the
     static tyre compression m g / k_t and the static load m_s g."""
     return {"sprung_accel_m_per_s2": GRAVITY_M_PER_S2,
@@ -173,38 +173,38 @@ def physical_scales(car) -> dict[str, float]:
             "actuator_force_n": car.sprung_mass_kg * GRAVITY_M_PER_S2}
 
 
-def difference_units(mujoco: Trajectory | None, linear: Trajectory | None
-                     ) -> dict[str, tuple[float, str]]:
+def _difference_units(mujoco: Trajectory | None, linear: Trajectory | None
+                      ) -> dict[str, tuple[float, str]]:
     """Per quantity, the SI factor and unit name the MuJoCo - linear panel is drawn in."""
     if mujoco is None or linear is None:
         return {}
     mj, lin = mujoco.quantities(), linear.quantities()
     out = {}
     for q in QUANTITIES:
-        scale = difference_scale(float(np.max(np.abs(mj[q] - lin[q]))))
-        out[q] = (scale, _unit(SI_UNIT[q], scale))
+        scale = _difference_scale(float(np.max(np.abs(mj[q] - lin[q]))))
+        out[q] = (scale, _unit(_SI_UNIT[q], scale))
     return out
 
 
 def _bodies(rec: rr.RecordingStream, origin: str, trajectory: Trajectory, *, x_m: float,
             label: str) -> None:
     """One controller's road, wheel and chassis at x_m, its name above them. The cars stand
-    CAR_SPACING_M apart and their names in LABEL_ROWS rows in turn, so a name up to that many
+    _CAR_SPACING_M apart and their names in _LABEL_ROWS rows in turn, so a name up to that many
     spacings wide does not run into its neighbours'."""
-    row = round(x_m / CAR_SPACING_M) % LABEL_ROWS
+    row = round(x_m / _CAR_SPACING_M) % _LABEL_ROWS
     rec.log(f"{origin}/label", rr.Points3D(
-        positions=[[x_m, 0.0, LABEL_HEIGHT_M + LABEL_ROW_M * row]], labels=[label],
-        colors=[BODY_COLORS["chassis"]], radii=[0.01]), static=True)
+        positions=[[x_m, 0.0, _LABEL_HEIGHT_M + _LABEL_ROW_M * row]], labels=[label],
+        colors=[_BODY_COLORS["chassis"]], radii=[0.01]), static=True)
     t = trajectory.time_s
     idx = _every(t, BODY_FRAME_RATE_HZ)
     z_r = trajectory.road_m[idx]
     z_u = z_r + trajectory.tyre_deflection_m[idx]
     z_s = z_u + trajectory.suspension_deflection_m[idx]
-    for name, z, base, half in (("road", z_r, 0.0, ROAD_HALF_SIZE_M),
-                                ("wheel", z_u, WHEEL_HEIGHT_M, WHEEL_HALF_SIZE_M),
-                                ("chassis", z_s, CHASSIS_HEIGHT_M, CHASSIS_HALF_SIZE_M)):
+    for name, z, base, half in (("road", z_r, 0.0, _ROAD_HALF_SIZE_M),
+                                ("wheel", z_u, _WHEEL_HEIGHT_M, _WHEEL_HALF_SIZE_M),
+                                ("chassis", z_s, _CHASSIS_HEIGHT_M, _CHASSIS_HALF_SIZE_M)):
         path = f"{origin}/{name}"
-        rec.log(path, rr.Boxes3D(half_sizes=[half], colors=[BODY_COLORS[name]],
+        rec.log(path, rr.Boxes3D(half_sizes=[half], colors=[_BODY_COLORS[name]],
                                  fill_mode="solid" if name != "chassis" else None),
                 static=True)
         translation = np.column_stack([np.full(idx.size, x_m), np.zeros(idx.size), base + z])
@@ -212,8 +212,8 @@ def _bodies(rec: rr.RecordingStream, origin: str, trajectory: Trajectory, *, x_m
                         columns=rr.Transform3D.columns(translation=translation), recording=rec)
 
 
-EVENT_KINDS = ("lift_off", "bump_stop", "saturation")
-MODEL_NAMES = {"mujoco": "MuJoCo", "linear": "linear"}
+_EVENT_KINDS = ("lift_off", "bump_stop", "saturation")
+_MODEL_NAMES = {"mujoco": "MuJoCo", "linear": "linear"}
 
 
 def event_lines(c: str, events: dict[str, object], effects) -> list[tuple[str, float, str]]:
@@ -222,23 +222,23 @@ def event_lines(c: str, events: dict[str, object], effects) -> list[tuple[str, f
     "MuJoCo and linear"), one model's own once; a controller without any event gets one line
     that says so."""
     names = {m: event_names(m, effects) for m in events}
-    found = {m: {k: tuple(getattr(e, k)) for k in EVENT_KINDS} for m, e in events.items()
+    found = {m: {k: tuple(getattr(e, k)) for k in _EVENT_KINDS} for m, e in events.items()
              if e is not None}
     lines = []
     for model in found:
         other = next((m for m in found if m != model), None)
-        for kind in EVENT_KINDS:
+        for kind in _EVENT_KINDS:
             for start, end in found[model][kind]:
                 shared = other is not None and names[other][kind] == names[model][kind] \
                     and (start, end) in found[other][kind]
                 if shared and model != "mujoco":
                     continue  # logged with MuJoCo's
-                who = "MuJoCo and linear" if shared else MODEL_NAMES[model]
+                who = "MuJoCo and linear" if shared else _MODEL_NAMES[model]
                 lines.append((model, start, f"{names[model][kind]} {start:.3f}-{end:.3f} s: "
                                             f"{c}, {who}"))
     if not lines and found:
         lines.append((next(iter(found)), 0.0, f"no event: {c}, "
-                      + " and ".join(MODEL_NAMES[m] for m in found)))
+                      + " and ".join(_MODEL_NAMES[m] for m in found)))
     return lines
 
 
@@ -250,7 +250,7 @@ def _events(rec: rr.RecordingStream, c: str, events: dict[str, object], effects)
     rec.reset_time()
 
 
-def limit_lines(car) -> dict[str, tuple[str, tuple[float, ...]]]:
+def _limit_lines(car) -> dict[str, tuple[str, tuple[float, ...]]]:
     """The hard limits drawn in the quantity panels [SI]: +/- z_max on x1 (eq. (5)) and the
     static tyre compression m g / k_t on x2, beyond which the tyre would pull (eq. (8))."""
     z_max = car.max_suspension_deflection_m
@@ -259,10 +259,10 @@ def limit_lines(car) -> dict[str, tuple[str, tuple[float, ...]]]:
 
 
 def _log_limits(rec: rr.RecordingStream, c: str, car, t_end_s: float) -> None:
-    for q, (name, values) in limit_lines(car).items():
+    for q, (name, values) in _limit_lines(car).items():
         for k, value in enumerate(values):
             path = f"/{c}/{q}/limit_{k}"
-            rec.log(path, rr.SeriesLines(colors=[LIMIT_COLOR], widths=[1.0], names=[name]),
+            rec.log(path, rr.SeriesLines(colors=[_LIMIT_COLOR], widths=[1.0], names=[name]),
                     static=True)
             _series(rec, path, np.array([0.0, t_end_s]), np.array([value, value]),
                     si_per_unit=QUANTITY_TITLES[q][2])
@@ -287,19 +287,19 @@ def _log_controller(rec: rr.RecordingStream, c: str, mujoco: Trajectory | None,
                     si_per_unit=QUANTITY_TITLES[q][2])
     if mujoco is not None and linear is not None:
         mj, lin = mujoco.quantities(), linear.quantities()
-        for q, (scale, unit) in difference_units(mujoco, linear).items():
+        for q, (scale, unit) in _difference_units(mujoco, linear).items():
             path = f"/{c}/{q}/difference"
-            rec.log(path, rr.SeriesLines(colors=[DIFFERENCE_COLOR], widths=[1.5],
+            rec.log(path, rr.SeriesLines(colors=[_DIFFERENCE_COLOR], widths=[1.5],
                                          names=[f"MuJoCo - linear [{unit}]"]), static=True)
             _series(rec, path, mujoco.time_s, mj[q] - lin[q], si_per_unit=scale)
     _events(rec, c, events, effects)
 
 
-LOOP_SERIES_COLOR = {"true": (235, 235, 235), "estimate": (120, 220, 120),
-                     "scheduling": (230, 90, 200)}
+_LOOP_SERIES_COLOR = {"true": (235, 235, 235), "estimate": (120, 220, 120),
+                      "scheduling": (230, 90, 200)}
 
 
-def loop_reports_of(mujoco_report, linear_report) -> dict[str, object]:
+def _loop_reports_of(mujoco_report, linear_report) -> dict[str, object]:
     """{model: LoopReport} of the reports present (the extended loop's), for `_log_loop`."""
     return {m: r for m, r in (("mujoco", mujoco_report), ("linear", linear_report))
             if r is not None}
@@ -329,13 +329,13 @@ def _log_loop(rec: rr.RecordingStream, c: str, reports: dict[str, object],
                                  ("scheduling", record.scheduling_mass_kg)):
                 path = f"/{c}/loop/mass/{what}_{model}"
                 label = "estimate" if what == "estimate" else "K(alpha) scheduled on"
-                rec.log(path, rr.SeriesLines(colors=[LOOP_SERIES_COLOR[what]],
+                rec.log(path, rr.SeriesLines(colors=[_LOOP_SERIES_COLOR[what]],
                                              widths=[width * 0.6 if what == "estimate" else 1.5],
-                                             names=[f"{label}, {MODEL_NAMES[model]}"]), static=True)
+                                             names=[f"{label}, {_MODEL_NAMES[model]}"]), static=True)
                 _finite_series(rec, path, time_s, np.asarray(values, dtype=float))
     first = next(iter(reports.values()))
     path = f"/{c}/loop/mass/true"
-    rec.log(path, rr.SeriesLines(colors=[LOOP_SERIES_COLOR["true"]], widths=[1.0],
+    rec.log(path, rr.SeriesLines(colors=[_LOOP_SERIES_COLOR["true"]], widths=[1.0],
                                  names=["true sprung mass"]), static=True)
     _series(rec, path, time_s, np.asarray(first.record.sprung_mass_kg, dtype=float))
 
@@ -395,7 +395,7 @@ def _controller_tab(c: str, units: dict[str, tuple[float, str]],
     # lines are ~20 pt apart (symmetric_range), and a range such as +/-70 mm has 14 lines of 10 mm.
     shares = [3] + [1] * (bool(units) + bool(loop))
     height = plot_height_pt(shares[0] / sum(shares), 2)
-    views = [_quantity_view(f"/{c}/{q}", [f"/{c}/{q}/{part}" for part in QUANTITY_PARTS],
+    views = [_quantity_view(f"/{c}/{q}", [f"/{c}/{q}/{part}" for part in _QUANTITY_PARTS],
                             f"{title} [{unit}]", extent.get(q, 0.0), height)
              for q, (title, unit, _) in QUANTITY_TITLES.items()]
     rows = [rrb.Grid(*views, grid_columns=2)]
@@ -403,7 +403,7 @@ def _controller_tab(c: str, units: dict[str, tuple[float, str]],
     if units:
         rows.append(rrb.Horizontal(*(
             _quantity_view(f"/{c}/{q}/difference", [f"/{c}/{q}/difference"],
-                           f"Δ {SHORT_NAMES[q]} [{unit}]", extent.get("d:" + q, 0.0),
+                           f"Δ {_SHORT_NAMES[q]} [{unit}]", extent.get("d:" + q, 0.0),
                            diff_height, legend=False)
             for q, (_, unit) in units.items())))
     if loop:
@@ -412,10 +412,10 @@ def _controller_tab(c: str, units: dict[str, tuple[float, str]],
 
 
 # A quantity panel's series: the linear band, MuJoCo's line and the hard limits.
-QUANTITY_PARTS = ("linear", "mujoco", "limit_0", "limit_1")
+_QUANTITY_PARTS = ("linear", "mujoco", "limit_0", "limit_1")
 
 
-def overview_tab(controllers: list[str], extents: dict[str, dict[str, float]]) -> rrb.Grid:
+def _overview_tab(controllers: list[str], extents: dict[str, dict[str, float]]) -> rrb.Grid:
     """Every controller's MuJoCo run on the same axes per quantity, one colour each (the first
     controller's hard limits beside them): how the controllers compare, at a glance."""
     height = plot_height_pt(1.0, 2)
@@ -451,7 +451,7 @@ def _events_view(controllers) -> rrb.TextLogView:
 def _world_view(n_cars: int) -> rrb.Spatial3DView:
     """The cars side by side, seen from the front-left, as close as keeps every one in frame
     (the panel is wide and low): the cars large and their labels apart."""
-    centre = CAR_SPACING_M * (n_cars - 1) / 2
+    centre = _CAR_SPACING_M * (n_cars - 1) / 2
     eye = rrb.EyeControls3D(position=[centre - 0.5, -1.0 - 0.6 * n_cars, 1.4],
                             look_target=[centre, 0.0, 0.6], eye_up=[0.0, 0.0, 1.0])
     return rrb.Spatial3DView(origin="/world", name="quarter cars (MuJoCo)", eye_controls=eye)
@@ -460,10 +460,10 @@ def _world_view(n_cars: int) -> rrb.Spatial3DView:
 def panel_extents(mujoco: Trajectory | None, linear: Trajectory | None,
                   units: dict[str, tuple[float, str]], car) -> dict[str, float]:
     """The largest |value| each panel of a controller shows, in the panel's unit, and at
-    least FLOOR_FRACTION of the quantity's physical scale (`physical_scales`)."""
+    least FLOOR_FRACTION of the quantity's physical scale (`_physical_scales`)."""
     out: dict[str, float] = {q: FLOOR_FRACTION * scale / QUANTITY_TITLES[q][2]
-                             for q, scale in physical_scales(car).items()}
-    for q, (_, values) in limit_lines(car).items():
+                             for q, scale in _physical_scales(car).items()}
+    for q, (_, values) in _limit_lines(car).items():
         out[q] = max(out[q], max(abs(v) for v in values) / QUANTITY_TITLES[q][2])
     for traj in (mujoco, linear):
         if traj is None:
@@ -481,11 +481,11 @@ def _blueprint(units: dict[str, dict[str, tuple[float, str]]],
                extents: dict[str, dict[str, float]], *, side: list,
                first_tabs: tuple = (), loops: dict | None = None) -> rrb.Blueprint:
     """Left: `side` views; right: `first_tabs`, every controller on the same axes
-    (`overview_tab`), then a tab per controller (its four quantities and the MuJoCo - linear
+    (`_overview_tab`), then a tab per controller (its four quantities and the MuJoCo - linear
     differences in the units of `units[controller]`, and the extended loop's panels where
     `loops[controller]` has reports)."""
     loops = loops or {}
-    tabs = [*first_tabs, overview_tab(list(units), extents),
+    tabs = [*first_tabs, _overview_tab(list(units), extents),
             *(_controller_tab(c, u, extents.get(c, {}), loops.get(c)) for c, u in units.items())]
     return rrb.Blueprint(
         rrb.Horizontal(rrb.Vertical(*side), rrb.Tabs(*tabs), column_shares=[2, 3]),
@@ -518,9 +518,9 @@ def _controller_markdown(c: Controller, sprung_mass_kg: float) -> list[str]:
     return lines
 
 
-PLOTS_MARKDOWN = ("- plots: linear a wide band, MuJoCo a thin line on top; red lines the hard "
-                  "limits; difference panels in the unit they name; tab 'all controllers': "
-                  "every controller's MuJoCo run on the same axes")
+_PLOTS_MARKDOWN = ("- plots: linear a wide band, MuJoCo a thin line on top; red lines the hard "
+                   "limits; difference panels in the unit they name; tab 'all controllers': "
+                   "every controller's MuJoCo run on the same axes")
 
 
 def _versions_markdown(versions: dict[str, str]) -> list[str]:
@@ -545,7 +545,7 @@ def _bump_scenario_markdown(result: BumpResult, versions: dict[str, str]) -> str
         f", time step {s.timestep_s:g} s, duration {s.duration_s:g} s",
         f"- bump (eq. (43)): a = {s.bump.height_m:g} m, l = {s.bump.length_m:g} m, "
         f"v0 = {s.bump.speed_m_per_s * 3.6:g} km/h",
-        PLOTS_MARKDOWN,
+        _PLOTS_MARKDOWN,
         *_extension_markdown(s), "", "## Controllers", ""]
     for o in result.outcomes:
         lines += _controller_markdown(o.controller, s.scheduling_mass_kg)
@@ -592,7 +592,7 @@ def _loop_markdown(mujoco, linear, frozen_time, s) -> list[str]:
 
 def write_recording(path: str | os.PathLike, blueprint: rrb.Blueprint, log) -> Path:
     """Build a recording in memory with `log(rec)`, then write it atomically to `path`."""
-    rec = rr.RecordingStream(APPLICATION_ID, send_properties=False)
+    rec = rr.RecordingStream(_APPLICATION_ID, send_properties=False)
     stream = rec.binary_stream()
     rec.send_blueprint(blueprint, make_active=True, make_default=True)
     log(rec)
@@ -605,14 +605,14 @@ def write_bump_recording(result: BumpResult, path: str | os.PathLike, *,
                          versions: dict[str, str], scenario_markdown: str | None = None) -> Path:
     """Write the whole result to `path` (.rrd) atomically; returns the path. A bump-like
     result (a measured road) gives its own `scenario_markdown` for the scenario panel."""
-    units = {o.controller.name: difference_units(o.mujoco, o.linear) for o in result.outcomes}
+    units = {o.controller.name: _difference_units(o.mujoco, o.linear) for o in result.outcomes}
     extents = {o.controller.name: panel_extents(o.mujoco, o.linear, units[o.controller.name],
                                                 result.scenario.car) for o in result.outcomes}
     side = [_world_view(len(units)),
             rrb.TimeSeriesView(origin="/road", name="road z_r [m]"),
             _events_view(units),
             rrb.TextDocumentView(origin="/scenario", name="scenario")]
-    loops = {o.controller.name: loop_reports_of(o.loop_mujoco, o.loop_linear)
+    loops = {o.controller.name: _loop_reports_of(o.loop_mujoco, o.loop_linear)
              for o in result.outcomes if not o.diverged}
     blueprint = _blueprint(units, extents, side=side, loops=loops)
 
@@ -627,7 +627,7 @@ def write_bump_recording(result: BumpResult, path: str | os.PathLike, *,
             if loops.get(o.controller.name):
                 _log_loop(rec, o.controller.name, loops[o.controller.name], o.mujoco.time_s)
             if o.mujoco is not None:
-                _bodies(rec, f"/world/{o.controller.name}", o.mujoco, x_m=CAR_SPACING_M * i,
+                _bodies(rec, f"/world/{o.controller.name}", o.mujoco, x_m=_CAR_SPACING_M * i,
                         label=o.controller.name)
         first = next((t for o in result.outcomes for t in (o.mujoco, o.linear) if t is not None),
                      None)
@@ -650,7 +650,7 @@ def _random_scenario_markdown(result: RandomResult, versions: dict[str, str]) ->
         f"active)",
         f"- MuJoCo effects: {s.effects.describe()}",
         f"- time series and 3D: road {s.keep_road} of {s.n_roads}",
-        PLOTS_MARKDOWN,
+        _PLOTS_MARKDOWN,
         *_extension_markdown(s), "", "## Controllers", ""]
     for c in s.controllers:
         lines += _controller_markdown(c, s.estimated_mass_kg or s.sprung_masses_kg[0])
@@ -703,7 +703,7 @@ def write_random_recording(result: RandomResult, path: str | os.PathLike, *,
     for c, mass, delay in kept:
         pair = (result.trajectories.get((c, mass, delay, "mujoco")),
                 result.trajectories.get((c, mass, delay, "linear")))
-        units[c] = difference_units(*pair)
+        units[c] = _difference_units(*pair)
         extents[c] = panel_extents(*pair, units[c], s.car.with_sprung_mass(mass))
     side = [_world_view(len(units)),
             rrb.TimeSeriesView(origin="/road", name=f"road {s.keep_road}: z_r [m]"),
@@ -717,8 +717,8 @@ def write_random_recording(result: RandomResult, path: str | os.PathLike, *,
         for c, mass, delay in kept:
             case = {m: result.case(c, sprung_mass_kg=mass, delay_s=delay, model=m)
                     for m in ("mujoco", "linear")}
-            loops[c] = loop_reports_of(*(case[m].loop[s.keep_road] if case[m].loop else None
-                                         for m in ("mujoco", "linear")))
+            loops[c] = _loop_reports_of(*(case[m].loop[s.keep_road] if case[m].loop else None
+                                          for m in ("mujoco", "linear")))
     blueprint = _blueprint(units, extents, side=side, first_tabs=(
         rrb.Vertical(*summary, row_shares=[2, 3][:len(summary)], name="RMS and PSD"),),
         loops=loops)
@@ -742,7 +742,7 @@ def write_random_recording(result: RandomResult, path: str | os.PathLike, *,
             if loops.get(c):
                 _log_loop(rec, c, loops[c], (mujoco or linear).time_s)
             if mujoco is not None:
-                _bodies(rec, f"/world/{c}", mujoco, x_m=CAR_SPACING_M * i, label=c)
+                _bodies(rec, f"/world/{c}", mujoco, x_m=_CAR_SPACING_M * i, label=c)
         if result.trajectories:
             first = next(iter(result.trajectories.values()))
             _series(rec, "/road/z_r", first.time_s, first.road_m)

@@ -16,7 +16,7 @@ order of the tabs; MuJoCo's motion is drawn at true scale. As in the quarter car
 the linear model is a wide band, MuJoCo a thin line on top, the quarter car a thin green line
 above both; the first tab puts every controller's body on the same axes. A panel's range
 covers everything it shows and never shrinks below a floor tied to the physical scale
-(`body_floors`, recording.FLOOR_FRACTION). `validate.present.recording.read_scalar_series`
+(`_body_floors`, recording.FLOOR_FRACTION). `validate.present.recording.read_scalar_series`
 reads the series back in SI units. A recording is built in memory and written atomically.
 """
 
@@ -52,31 +52,31 @@ from validate.sim.roads import RandomRoad
 from validate.sim.trajectory import Trajectory
 from validate.sim.whole_car import WholeCarTrajectory
 
-QUARTER_CAR_STYLE = ((120, 220, 120), 1.5, "quarter car (linear)")
-PLOTS = ("- plots: linear a wide band, MuJoCo a thin line on top, red lines the hard limits "
-         "(+/- z_max, lift-off); tab 'all controllers': every controller's body (MuJoCo) on the "
-         "same axes")
+_QUARTER_CAR_STYLE = ((120, 220, 120), 1.5, "quarter car (linear)")
+_PLOTS = ("- plots: linear a wide band, MuJoCo a thin line on top, red lines the hard limits "
+          "(+/- z_max, lift-off); tab 'all controllers': every controller's body (MuJoCo) on the "
+          "same axes")
 # Body panels: (title, unit, SI size of the unit).
 # Panel titles in a grid of four corners must stay short: corners abbreviated, the quantity
 # in its short name (the scenario text spells both out).
-CORNER_LABELS = {"front_left": "FL", "front_right": "FR", "rear_left": "RL", "rear_right": "RR",
-                 "front": "front", "rear": "rear"}
-CORNER_QUANTITY_TITLES = {"sprung_accel_m_per_s2": "accel", "suspension_deflection_m": "x1 susp.",
-                          "tyre_deflection_m": "x2 tyre", "actuator_force_n": "force u"}
-PANEL_KEY = ("- panels: FL/FR/RL/RR front left/right, rear left/right; x1 susp. the suspension "
-             "deflection, x2 tyre the tyre deflection, u the actuator force")
-BODY_TITLES = {"pitch_rad": ("pitch", "mrad", 1e-3), "roll_rad": ("roll", "mrad", 1e-3),
-               "heave_m": ("heave", "mm", 1e-3), "seat_accel_m_per_s2": ("seat accel", "m/s²", 1.0)}
+_CORNER_LABELS = {"front_left": "FL", "front_right": "FR", "rear_left": "RL", "rear_right": "RR",
+                  "front": "front", "rear": "rear"}
+_CORNER_QUANTITY_TITLES = {"sprung_accel_m_per_s2": "accel", "suspension_deflection_m": "x1 susp.",
+                           "tyre_deflection_m": "x2 tyre", "actuator_force_n": "force u"}
+_PANEL_KEY = ("- panels: FL/FR/RL/RR front left/right, rear left/right; x1 susp. the suspension "
+              "deflection, x2 tyre the tyre deflection, u the actuator force")
+_BODY_TITLES = {"pitch_rad": ("pitch", "mrad", 1e-3), "roll_rad": ("roll", "mrad", 1e-3),
+                "heave_m": ("heave", "mm", 1e-3), "seat_accel_m_per_s2": ("seat accel", "m/s²", 1.0)}
 # Drawn sizes [m] and the lateral spacing of the controllers' lanes; colours that read on the
 # viewer's dark background.
-BODY_HALF_HEIGHT_M, WHEEL_HALF_WIDTH_M, LANE_GAP_M = 0.12, 0.1, 1.5
-COLORS = {"body": (70, 140, 230, 160), "wheel": (175, 175, 175), "road": (170, 150, 110)}
-ROAD_RADIUS_M = 0.01
+_BODY_HALF_HEIGHT_M, _WHEEL_HALF_WIDTH_M, _LANE_GAP_M = 0.12, 0.1, 1.5
+_COLORS = {"body": (70, 140, 230, 160), "wheel": (175, 175, 175), "road": (170, 150, 110)}
+_ROAD_RADIUS_M = 0.01
 # Road profiles drawn at this many points per shortest wavelength of eq. (45), L / N_f of
 # the default random road (0.5 m), so the line follows every term of the spectrum.
-ROAD_DRAW_POINTS_PER_WAVELENGTH = 10
+_ROAD_DRAW_POINTS_PER_WAVELENGTH = 10
 _ROAD = {f.name: f.default for f in dataclasses.fields(RandomRoad)}
-ROAD_DRAW_STEP_M = _ROAD["segment_length_m"] / _ROAD["n_terms"] / ROAD_DRAW_POINTS_PER_WAVELENGTH
+_ROAD_DRAW_STEP_M = _ROAD["segment_length_m"] / _ROAD["n_terms"] / _ROAD_DRAW_POINTS_PER_WAVELENGTH
 
 
 def _every(t: np.ndarray, rate_hz: float) -> np.ndarray:
@@ -115,8 +115,8 @@ def _car(rec: rr.RecordingStream, origin: str, traj: WholeCarTrajectory, loaded,
     x_cg = speed_m_per_s * t[idx] - float(loaded.corner_x_m[0])  # front axle at x = v t
     x, y = loaded.corner_x_m, loaded.corner_y_m
     half = [float(np.max(x) - np.min(x)) / 2 + 0.45,
-            (float(np.max(y) - np.min(y)) / 2 if loaded.is_full else 0.7), BODY_HALF_HEIGHT_M]
-    rec.log(f"{origin}/body", rr.Boxes3D(half_sizes=[half], colors=[COLORS["body"]],
+            (float(np.max(y) - np.min(y)) / 2 if loaded.is_full else 0.7), _BODY_HALF_HEIGHT_M]
+    rec.log(f"{origin}/body", rr.Boxes3D(half_sizes=[half], colors=[_COLORS["body"]],
                                          centers=[[float(np.max(x) + np.min(x)) / 2, 0.0, 0.0]],
                                          labels=[label]), static=True)
     translation = np.column_stack([x_cg, np.full(idx.size, lane_y_m),
@@ -129,8 +129,8 @@ def _car(rec: rr.RecordingStream, origin: str, traj: WholeCarTrajectory, loaded,
     radius = loaded.car.wheel_radius_m
     for i, corner in enumerate(traj.corners):
         path = f"{origin}/wheel_{corner}"
-        rec.log(path, rr.Boxes3D(half_sizes=[[radius, WHEEL_HALF_WIDTH_M, radius]],
-                                 colors=[COLORS["wheel"]], fill_mode="solid"), static=True)
+        rec.log(path, rr.Boxes3D(half_sizes=[[radius, _WHEEL_HALF_WIDTH_M, radius]],
+                                 colors=[_COLORS["wheel"]], fill_mode="solid"), static=True)
         z_u = traj.road_m[idx, i] + traj.corner_state[idx, i, 1]
         translation = np.column_stack([x_cg + float(x[i]), np.full(idx.size, lane_y_m + float(y[i])),
                                        radius + z_u])
@@ -143,7 +143,7 @@ def _road(rec: rr.RecordingStream, origin: str, traj: WholeCarTrajectory, loaded
     """Each track as the front wheels met it, from behind the rear wheels at t = 0 on."""
     t = traj.time_s
     distance = speed_m_per_s * t
-    step = max(1, int(round(ROAD_DRAW_STEP_M / max(speed_m_per_s * (t[1] - t[0]), 1e-12))))
+    step = max(1, int(round(_ROAD_DRAW_STEP_M / max(speed_m_per_s * (t[1] - t[0]), 1e-12))))
     idx = np.arange(0, t.size, step)
     fronts = [i for i, c in enumerate(traj.corners) if c.startswith("front")]
     for i in fronts:
@@ -153,8 +153,8 @@ def _road(rec: rr.RecordingStream, origin: str, traj: WholeCarTrajectory, loaded
         points = np.column_stack([np.concatenate([[back], distance[idx]]),
                                   np.full(idx.size + 1, y),
                                   np.concatenate([[0.0], traj.road_m[idx, i]])])
-        rec.log(f"{origin}/road_{side}", rr.LineStrips3D([points], colors=[COLORS["road"]],
-                                                          radii=[ROAD_RADIUS_M]), static=True)
+        rec.log(f"{origin}/road_{side}", rr.LineStrips3D([points], colors=[_COLORS["road"]],
+                                                          radii=[_ROAD_RADIUS_M]), static=True)
 
 
 def _corner_series(rec: rr.RecordingStream, c: str, mujoco: WholeCarTrajectory | None,
@@ -176,11 +176,11 @@ def _corner_series(rec: rr.RecordingStream, c: str, mujoco: WholeCarTrajectory |
         for q, values in _body_quantities(traj).items():
             path = f"/{c}/body/{q}/{model}"
             _style(rec, path, MODEL_STYLE[model])
-            _series(rec, path, traj.time_s, values, BODY_TITLES[q][2])
+            _series(rec, path, traj.time_s, values, _BODY_TITLES[q][2])
     for corner, traj in quarter.items():
         for q, values in traj.quantities().items():
             path = f"/{c}/{corner}/{q}/quarter_car"
-            _style(rec, path, QUARTER_CAR_STYLE)
+            _style(rec, path, _QUARTER_CAR_STYLE)
             _series(rec, path, traj.time_s, values, QUANTITY_TITLES[q][2])
 
 
@@ -193,7 +193,7 @@ def _max_abs(arrays) -> float:
     return max((float(np.max(np.abs(a))) for a in arrays if a is not None), default=0.0)
 
 
-def body_floors(loaded, trajs) -> dict[str, float]:
+def _body_floors(loaded, trajs) -> dict[str, float]:
     """The floor of each body panel [SI] (recording.FLOOR_FRACTION of its physical scale): the
     road's amplitude a under the wheels for heave, a over the wheelbase for pitch and over the
     track for roll (the angles a one-sided input of that height would give), g for the seat.
@@ -208,7 +208,7 @@ def body_floors(loaded, trajs) -> dict[str, float]:
     return {q: FLOOR_FRACTION * v for q, v in scales.items()}
 
 
-def corner_extents(loaded, trajs, quarter: dict[str, Trajectory]) -> dict[tuple[str, str], float]:
+def _corner_extents(loaded, trajs, quarter: dict[str, Trajectory]) -> dict[tuple[str, str], float]:
     """(corner, quantity) -> the largest |value| its panel shows [SI]: both models, the
     corner's quarter car, its hard limits and the panel's floor (recording.panel_extents)."""
     out = {}
@@ -222,7 +222,7 @@ def corner_extents(loaded, trajs, quarter: dict[str, Trajectory]) -> dict[tuple[
     return out
 
 
-def quiet_corner(corners: tuple[str, ...], trajs) -> str:
+def _quiet_corner(corners: tuple[str, ...], trajs) -> str:
     """The corner whose wheel meets the least road (the last of equals): its x1 panel carries
     the tab's one legend, where it hides the least (a legend in each small panel would cover
     the bumped corners' peaks)."""
@@ -246,7 +246,7 @@ def _controller_tab(c: str, corners: tuple[str, ...], extents: dict[tuple[str, s
             parts = ["linear", "mujoco", "quarter_car", "limit_0", "limit_1"]
             views.append(rrb.TimeSeriesView(
                 origin=f"/{c}/{corner}/{q}", contents=[f"/{c}/{corner}/{q}/{p}" for p in parts],
-                name=f"{CORNER_LABELS[corner]} {CORNER_QUANTITY_TITLES[q]} [{unit}]",
+                name=f"{_CORNER_LABELS[corner]} {_CORNER_QUANTITY_TITLES[q]} [{unit}]",
                 axis_y=rrb.ScalarAxis(range=symmetric_range(extents[corner, q] / si,
                                                             plot_height=height),
                                       zoom_lock=False),
@@ -257,7 +257,7 @@ def _controller_tab(c: str, corners: tuple[str, ...], extents: dict[tuple[str, s
         axis_y=rrb.ScalarAxis(range=symmetric_range(body_extents[q] / si, plot_height=height),
                               zoom_lock=False),
         plot_legend=rrb.PlotLegend(visible=False))
-        for q, (title, unit, si) in BODY_TITLES.items()]
+        for q, (title, unit, si) in _BODY_TITLES.items()]
     return rrb.Vertical(rrb.Grid(*views, grid_columns=len(corners)), rrb.Horizontal(*body),
                         row_shares=[rows - 1, 1], name=c)
 
@@ -266,7 +266,7 @@ def _overview_tab(controllers: list[str], body_extents: dict[str, dict[str, floa
     """Every controller's body (MuJoCo) on the same axes, one colour each."""
     height = plot_height_pt(1.0, 2)
     views = []
-    for q, (title, unit, si) in BODY_TITLES.items():
+    for q, (title, unit, si) in _BODY_TITLES.items():
         overrides = {f"/{c}/body/{q}/mujoco": rr.SeriesLines(
             colors=[CONTROLLER_COLORS[i % len(CONTROLLER_COLORS)]], widths=[OVERVIEW_WIDTH],
             names=[c]) for i, c in enumerate(controllers)}
@@ -298,14 +298,14 @@ def _blueprint(controllers: list[str], loaded, trajs: dict[str, list],
                         row_shares=[3, 2, 2])
     body_extents = {}
     for c in controllers:
-        floors = body_floors(loaded, trajs[c])
+        floors = _body_floors(loaded, trajs[c])
         body_extents[c] = {q: max(floors[q], _max_abs(_body_quantities(t)[q] for t in trajs[c]
                                                       if t is not None))
-                           for q in BODY_TITLES}
+                           for q in _BODY_TITLES}
     tabs = [_overview_tab(controllers, body_extents),
             *(_controller_tab(c, loaded.corners,
-                              corner_extents(loaded, trajs[c], quarters.get(c, {})),
-                              body_extents[c], quiet_corner(loaded.corners, trajs[c]))
+                              _corner_extents(loaded, trajs[c], quarters.get(c, {})),
+                              body_extents[c], _quiet_corner(loaded.corners, trajs[c]))
               for c in controllers)]
     return rrb.Blueprint(rrb.Horizontal(side, rrb.Tabs(*tabs), column_shares=[2, 3]),
                          collapse_panels=True)
@@ -328,7 +328,7 @@ def _scenario_lines(s, loaded, road_lines: list[str], plots: str) -> list[str]:
             *road_lines,
             f"- tau = {s.delay_s * 1e3:g} ms, dt = {s.timestep_s:g} s, struts {s.suspension}, "
             f"effects: {s.effects.describe()}",
-            plots, PANEL_KEY, *[f"- WARNING {w}" for w in s.warnings]]
+            plots, _PANEL_KEY, *[f"- WARNING {w}" for w in s.warnings]]
 
 
 def _log_texts(rec: rr.RecordingStream, markdown: str, table: str) -> None:
@@ -352,7 +352,7 @@ def _lanes(controllers: list[str], loaded) -> dict[str, float]:
     """Each controller's lane [m along y]: towards -y, which the camera behind the cars sees
     to the right, so the cars stand left to right in the order of the tabs."""
     width = float(np.max(loaded.corner_y_m) - np.min(loaded.corner_y_m)) if loaded.is_full else 1.4
-    return {c: -i * (width + LANE_GAP_M) for i, c in enumerate(controllers)}
+    return {c: -i * (width + _LANE_GAP_M) for i, c in enumerate(controllers)}
 
 
 def write_whole_car_bump_recording(result: WholeCarBumpResult, path: str | os.PathLike, *,
@@ -371,7 +371,7 @@ def write_whole_car_bump_recording(result: WholeCarBumpResult, path: str | os.Pa
     markdown = _scenario_markdown("Whole-car bump", _scenario_lines(s, loaded, [
         f"- road: {road.name}, length {road.length_m:g} m, v0 = {road.speed_m_per_s * 3.6:g} "
         f"km/h; rear wheels {s.car.wheelbase_m / road.speed_m_per_s:.3f} s later"],
-        PLOTS + ", the corner's quarter car (linear) a thin green line"),
+        _PLOTS + ", the corner's quarter car (linear) a thin green line"),
         versions)
 
     def log(rec: rr.RecordingStream) -> None:
@@ -399,7 +399,7 @@ def write_whole_car_random_recording(result: WholeCarRandomResult, path: str | o
     markdown = _scenario_markdown("Whole-car random roads", _scenario_lines(s, loaded, [
         f"- road class {s.road_class}, v0 = {s.speed_m_per_s * 3.6:g} km/h, coherence "
         f"{s.coherence}, {s.n_roads} roads from seed {s.seed}; drawn: road {s.keep_road}"],
-        PLOTS), versions)
+        _PLOTS), versions)
 
     def log(rec: rr.RecordingStream) -> None:
         _log_texts(rec, markdown, random_table(result))

@@ -16,7 +16,7 @@ from validate.scenarios.envelope import EnvelopeResult
 from validate.scenarios.random import RandomResult
 from validate.scenarios.report import ReportResult
 
-ROW_LABELS = {
+_ROW_LABELS = {
     "sprung_accel_m_per_s2": "peak accel [m/s^2]",
     "suspension_deflection_m": "peak |x1| [m]",
     "tyre_deflection_m": "peak |x2| [m]",
@@ -71,7 +71,7 @@ def _comparison_rows(c: ModelComparison) -> list[str]:
         if p is not None:
             lin_vs_p, mj_vs_p = (lin - p.value) / p.value, (mj - p.value) / p.value
             marks = "" if lin_ok[q] and mj_ok[q] else " DIFFERS"
-        rows.append(f"{ROW_LABELS[q]:18s}{p.text if p else '-':>8s}{_fmt(lin, q):>10s}"
+        rows.append(f"{_ROW_LABELS[q]:18s}{p.text if p else '-':>8s}{_fmt(lin, q):>10s}"
                     f"{_fmt(mj, q):>10s}{agreement(c.peak_relative_difference[q]):>10s}"
                     f"{relative(lin_vs_p):>12s}{relative(mj_vs_p):>11s}"
                     f"{c.max_abs_difference[q]:>12.2e}{marks}")
@@ -138,7 +138,7 @@ def _delay_text(s) -> str:
     return ""
 
 
-def extension_lines(s) -> list[str]:
+def _extension_lines(s) -> list[str]:
     """What a scenario runs beyond the paper's loop (validate.sim.loop), and the label
     'outside the certificate: <reason>' whenever the scenario has one; [] for the paper's."""
     note = (f"the actuator applies the newest command that has arrived; the run is named by "
@@ -265,7 +265,7 @@ def bump_table(result: BumpResult) -> str:
     if s.estimated_mass_kg is not None:
         lines.append(f"controllers schedule on an estimated m_s = {s.estimated_mass_kg:g} kg "
                      f"({100 * (s.estimated_mass_kg / s.car.sprung_mass_kg - 1):+.1f} % error)")
-    lines += extension_lines(s)
+    lines += _extension_lines(s)
     if not s.is_paper_case:
         lines.append("(outside the paper's Tables 2/4 setting: no paper values to compare)"
                      if s.outside_certificate else
@@ -308,7 +308,7 @@ def random_table(result: RandomResult) -> str:
               f"{s.effects.describe()}"]
     if s.estimated_mass_kg is not None:
         lines.append(f"controllers schedule on an estimated m_s = {s.estimated_mass_kg:g} kg")
-    lines += extension_lines(s)
+    lines += _extension_lines(s)
     comfort = any(c.a_w_m_per_s2 is not None for c in result.cases)
     w = max(len("controller"), *(len(c.name) for c in s.controllers)) + 2
     lines.append(f"RMS over the window, mean of {s.n_roads} road{'s' if s.n_roads > 1 else ''}"
@@ -354,11 +354,11 @@ def random_table(result: RandomResult) -> str:
         if c.note:
             lines += wrap(f"note, {c.name}: {c.note}")
     if not s.extensions.is_paper_loop:
-        lines += random_loop_lines(result)
+        lines += _random_loop_lines(result)
     return "\n".join(lines + event_lines)
 
 
-def random_loop_lines(result: RandomResult) -> list[str]:
+def _random_loop_lines(result: RandomResult) -> list[str]:
     """Per controller of an extended random-road run, worst over the roads: the largest delay
     applied, the estimate's convergence (the slowest road; times from the start of the RMS
     window, as --load-event counts them), the hard limits with the mass of every step over the
@@ -392,8 +392,8 @@ def random_loop_lines(result: RandomResult) -> list[str]:
     return lines
 
 
-RANDOM_REFERENCE_LABELS = {"sprung_accel_m_per_s2": "rms accel", "suspension_deflection_m": "x1",
-                           "tyre_deflection_m": "x2", "tyre_load_ratio": "tyre load"}
+_RANDOM_REFERENCE_LABELS = {"sprung_accel_m_per_s2": "rms accel", "suspension_deflection_m": "x1",
+                            "tyre_deflection_m": "x2", "tyre_load_ratio": "tyre load"}
 
 
 def _random_reference_lines(result: RandomResult, controller: str, case, *,
@@ -402,7 +402,7 @@ def _random_reference_lines(result: RandomResult, controller: str, case, *,
     where = dict(sprung_mass_kg=case.sprung_mass_kg, delay_s=case.delay_s)
     return _against_references(result.relative_to_references(controller, "mujoco", **where),
                                result.relative_to_references(controller, "linear", **where),
-                               RANDOM_REFERENCE_LABELS, lead=f"{controller} ", indent=indent)
+                               _RANDOM_REFERENCE_LABELS, lead=f"{controller} ", indent=indent)
 
 
 def _roads_text(reports, controller, s, *, lead_in_s: float) -> str:

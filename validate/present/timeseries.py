@@ -57,7 +57,7 @@ _UNSAFE = re.compile(r"[^A-Za-z0-9_+@-]+")
 # The models in the order the recording draws them (MuJoCo first).
 MODEL_ORDER = ("mujoco", "linear")
 Columns = list[tuple[str, np.ndarray]]
-CHUNK_ROWS = 4096
+_CHUNK_ROWS = 4096
 
 
 def column_name(name: str) -> str:
@@ -79,8 +79,8 @@ def csv_bytes(time_s: np.ndarray, columns: Columns) -> bytes:
         values = np.asarray(values, dtype=float)
         table[:values.size, j] = values
     blocks = [(",".join(["time_s", *(name for name, _ in columns)]) + "\n").encode()]
-    for start in range(0, n, CHUNK_ROWS):
-        rows = table[start:start + CHUNK_ROWS].tolist()
+    for start in range(0, n, _CHUNK_ROWS):
+        rows = table[start:start + _CHUNK_ROWS].tolist()
         blocks.append("".join(",".join(map(repr, row)) + "\n" for row in rows).encode())
     return b"".join(blocks)
 

@@ -27,7 +27,7 @@ import numpy as np
 from suite.verdict import WHOLE_CAR_AGREEMENT_TOLERANCE, Verdict
 from validate.analysis.paper_tables import QUANTITIES
 
-SUSPENSION, TYRE = "suspension travel", "tyre load"
+_SUSPENSION, _TYRE = "suspension travel", "tyre load"
 
 
 def _gated(controllers) -> set[str]:
@@ -45,8 +45,8 @@ def _limits(metrics: Iterable) -> dict[str, float]:
     """The worst ratio to each hard limit over `metrics` (a model's bump metrics or a
     LoopReport: each has a suspension_limit_ratio and a tyre_load_ratio)."""
     metrics = list(metrics)
-    return {SUSPENSION: _worst(m.suspension_limit_ratio for m in metrics),
-            TYRE: _worst(m.tyre_load_ratio for m in metrics)}
+    return {_SUSPENSION: _worst(m.suspension_limit_ratio for m in metrics),
+            _TYRE: _worst(m.tyre_load_ratio for m in metrics)}
 
 
 def _relative(a: float, b: float) -> float:
@@ -56,8 +56,8 @@ def _relative(a: float, b: float) -> float:
     return abs(a / b - 1.0)
 
 
-def exact_stability(controller, car, *, scheduling_mass_kg: float, delay_s: float
-                    ) -> tuple[bool | None, str]:
+def _exact_stability(controller, car, *, scheduling_mass_kg: float, delay_s: float
+                     ) -> tuple[bool | None, str]:
     """(stable for every constant delay up to delay_s, the words when not) of the loop of `car`
     with the controller scheduled on scheduling_mass_kg; (None, "") where exact analysis does
     not apply (a discrete or Python controller)."""
@@ -85,7 +85,7 @@ def _frozen(checks) -> tuple[bool | None, str]:
                    f"{worst.max_applied_delay_s * 1e3:.1f} ms)")
 
 
-def bump_verdicts(result) -> list[Verdict]:
+def _bump_verdicts(result) -> list[Verdict]:
     """A quarter car's bump (validate.scenarios.bump.BumpResult)."""
     s = result.scenario
     gated = _gated(s.controllers)
@@ -101,8 +101,8 @@ def bump_verdicts(result) -> list[Verdict]:
         if reports:
             stable, why = _frozen(o.frozen_time) if not o.controller.is_passive else (None, "")
         else:
-            stable, why = exact_stability(o.controller, s.car, delay_s=s.delay_s,
-                                          scheduling_mass_kg=s.scheduling_mass_kg)
+            stable, why = _exact_stability(o.controller, s.car, delay_s=s.delay_s,
+                                           scheduling_mass_kg=s.scheduling_mass_kg)
         agreement = None if s.effects.any else _worst(
             abs(c.peak_relative_difference[q]) for q in QUANTITIES)
         out.append(Verdict(name, limits, stable, why or "unstable", agreement,
@@ -110,7 +110,7 @@ def bump_verdicts(result) -> list[Verdict]:
     return out
 
 
-def random_verdicts(result) -> list[Verdict]:
+def _random_verdicts(result) -> list[Verdict]:
     """A quarter car's random roads (validate.scenarios.random.RandomResult): the hard limits
     over every road's whole record, the agreement of the mean RMS, per controller over its
     masses and delays."""
@@ -128,15 +128,15 @@ def random_verdicts(result) -> list[Verdict]:
         if loops:
             limits = _limits(loops)
         else:
-            limits = {SUSPENSION: _worst(v for c in cases for v in c.peak_suspension_limit_ratio),
-                      TYRE: _worst(v for c in cases for v in c.peak_tyre_load_ratio)}
+            limits = {_SUSPENSION: _worst(v for c in cases for v in c.peak_suspension_limit_ratio),
+                      _TYRE: _worst(v for c in cases for v in c.peak_tyre_load_ratio)}
         if loops:
             stable, why = _frozen([f for c in cases for f in c.frozen_time]) \
                 if not controller.is_passive else (None, "")
         else:
-            found = [exact_stability(controller, s.car.with_sprung_mass(c.sprung_mass_kg),
-                                     scheduling_mass_kg=s.estimated_mass_kg or c.sprung_mass_kg,
-                                     delay_s=c.delay_s) for c in cases if c.model == "linear"]
+            found = [_exact_stability(controller, s.car.with_sprung_mass(c.sprung_mass_kg),
+                                      scheduling_mass_kg=s.estimated_mass_kg or c.sprung_mass_kg,
+                                      delay_s=c.delay_s) for c in cases if c.model == "linear"]
             stable = None if any(f[0] is None for f in found) else all(f[0] for f in found)
             why = next((w for ok, w in found if ok is False), "")
         agreement = None
@@ -150,7 +150,7 @@ def random_verdicts(result) -> list[Verdict]:
     return out
 
 
-def whole_car_bump_verdicts(result) -> list[Verdict]:
+def _whole_car_bump_verdicts(result) -> list[Verdict]:
     """A half or full car's bump (validate.scenarios.whole_car.WholeCarBumpResult): the limits
     of every corner, the agreement of every corner's peaks."""
     s = result.scenario
@@ -169,7 +169,7 @@ def whole_car_bump_verdicts(result) -> list[Verdict]:
     return out
 
 
-def whole_car_random_verdicts(result) -> list[Verdict]:
+def _whole_car_random_verdicts(result) -> list[Verdict]:
     """A half or full car's random roads (WholeCarRandomResult): every corner's peaks over the
     RMS window against its own quarter car's limits, the agreement of every corner's RMS."""
     s = result.scenario
@@ -195,13 +195,13 @@ def whole_car_random_verdicts(result) -> list[Verdict]:
             _relative(mj.mean_rms[q], lin.mean_rms[q])
             for mj, lin in zip(cases["mujoco"].corners, cases["linear"].corners, strict=True)
             for q in mj.mean_rms)
-        out.append(Verdict(name, {SUSPENSION: _worst(suspension), TYRE: _worst(tyre)}, None,
+        out.append(Verdict(name, {_SUSPENSION: _worst(suspension), _TYRE: _worst(tyre)}, None,
                            agreement=agreement, gated=name in gated,
                            tolerance=WHOLE_CAR_AGREEMENT_TOLERANCE))
     return out
 
 
-def compare_verdicts(result) -> list[Verdict]:
+def _compare_verdicts(result) -> list[Verdict]:
     """`validate compare` (CompareResult): per controller over every mass and delay up to the
     bound, the bump's limits on both models, exact stability up to the bound over the mass
     range, the agreement of the bump's peaks and the roads' RMS ratios, and its certificate
@@ -256,11 +256,11 @@ def merged(found: Iterable[Verdict]) -> list[Verdict]:
     return out
 
 
-def report_verdicts(result) -> list[Verdict]:
+def _report_verdicts(result) -> list[Verdict]:
     """`validate report` (ReportResult): every bump and the random roads of each controller
     merged, and the LMI certificate of its gains where the report computed one."""
-    found = [v for b in result.bumps.values() for v in bump_verdicts(b)]
-    out = merged([*found, *random_verdicts(result.random)])
+    found = [v for b in result.bumps.values() for v in _bump_verdicts(b)]
+    out = merged([*found, *_random_verdicts(result.random)])
     gains = {c.name: c.spec_name for c in result.config.chosen}
     for i, v in enumerate(out):
         cert = result.certificates.get(gains.get(v.controller, v.controller))
@@ -269,7 +269,7 @@ def report_verdicts(result) -> list[Verdict]:
     return out
 
 
-def envelope_verdicts(result) -> list[Verdict]:
+def _envelope_verdicts(result) -> list[Verdict]:
     """`validate envelope` (EnvelopeResult): per controller the bump height its gamma2
     guarantees against the height where the linear model first breaks a hard limit (the
     guarantee holds below 1), and its LMI certificate."""
@@ -286,7 +286,7 @@ def envelope_verdicts(result) -> list[Verdict]:
     return out
 
 
-def jitter_verdicts(result) -> list[Verdict]:
+def _jitter_verdicts(result) -> list[Verdict]:
     """`validate jitter` (JitterResult): per design, over the points inside its time-varying
     certificate (the sweep runs each series on to its first failure, beyond what is promised;
     all points for a design with no certificate), the bump's and the roads' hard limits on
@@ -301,10 +301,10 @@ def jitter_verdicts(result) -> list[Verdict]:
         if diverged:
             out.append(Verdict(design, diverged=diverged))
             continue
-        limits = {SUSPENSION: _worst(max(m.bump_suspension_limit_ratio,
-                                         m.random_suspension_limit_ratio) for m in models),
-                  TYRE: _worst(max(m.bump_tyre_load_ratio, m.random_tyre_load_ratio)
-                               for m in models)}
+        limits = {_SUSPENSION: _worst(max(m.bump_suspension_limit_ratio,
+                                          m.random_suspension_limit_ratio) for m in models),
+                  _TYRE: _worst(max(m.bump_tyre_load_ratio, m.random_tyre_load_ratio)
+                                for m in models)}
         stable = all(m.stable for m in models) if models else None
         out.append(Verdict(design, limits if models else {}, stable,
                            "unstable (a bump response that does not decay)"))
@@ -321,11 +321,11 @@ def verdicts(result) -> list[Verdict]:
     from validate.scenarios.report import ReportResult
     from validate.scenarios.whole_car import WholeCarBumpResult, WholeCarRandomResult
 
-    for kind, judge in ((BumpResult, bump_verdicts), (RandomResult, random_verdicts),
-                        (WholeCarBumpResult, whole_car_bump_verdicts),
-                        (WholeCarRandomResult, whole_car_random_verdicts),
-                        (CompareResult, compare_verdicts), (ReportResult, report_verdicts),
-                        (EnvelopeResult, envelope_verdicts), (JitterResult, jitter_verdicts)):
+    for kind, judge in ((BumpResult, _bump_verdicts), (RandomResult, _random_verdicts),
+                        (WholeCarBumpResult, _whole_car_bump_verdicts),
+                        (WholeCarRandomResult, _whole_car_random_verdicts),
+                        (CompareResult, _compare_verdicts), (ReportResult, _report_verdicts),
+                        (EnvelopeResult, _envelope_verdicts), (JitterResult, _jitter_verdicts)):
         if isinstance(result, kind):
             return judge(result)
     raise TypeError(f"no verdict for a {type(result).__name__}")

@@ -36,15 +36,15 @@ from validate.scenarios.whole_car import (
 from validate.sim.controllers import Controller
 from validate.sim.whole_car import BODY_QUANTITIES
 
-MODEL_LABELS = {"linear": "linear", "mujoco": "MuJoCo"}
+_MODEL_LABELS = {"linear": "linear", "mujoco": "MuJoCo"}
 # Column formats of the peaks: (header, width, format, SI-to-shown factor).
-PEAK_COLUMNS = {
+_PEAK_COLUMNS = {
     "sprung_accel_m_per_s2": ("accel m/s2", 11, "{:11.4f}", 1.0),
     "suspension_deflection_m": ("|x1| mm", 10, "{:10.3f}", 1e3),
     "tyre_deflection_m": ("|x2| mm", 10, "{:10.3f}", 1e3),
     "actuator_force_n": ("|u| N", 10, "{:10.2f}", 1.0),
 }
-BODY_COLUMNS = {
+_BODY_COLUMNS = {
     "heave_accel_m_per_s2": "heave m/s2",
     "pitch_accel_rad_per_s2": "pitch rad/s2",
     "roll_accel_rad_per_s2": "roll rad/s2",
@@ -97,7 +97,7 @@ def bump_table(result: WholeCarBumpResult) -> str:
     lines += wrap(f"Road: {road.name} {size}, l = {road.length_m:g} m, v0 = "
                   f"{road.speed_m_per_s * 3.6:g} km/h on {track}; the rear wheels meet it "
                   f"{s.car.wheelbase_m / road.speed_m_per_s:.3f} s later")
-    head = f"{'corner':12s}{'':8s}" + "".join(f"{h:>{w}s}" for h, w, _, _ in PEAK_COLUMNS.values())
+    head = f"{'corner':12s}{'':8s}" + "".join(f"{h:>{w}s}" for h, w, _, _ in _PEAK_COLUMNS.values())
     head += f"{'x1/zmax':>8s}{'load/st':>8s}"
     for o in result.outcomes:
         lines += ["", heading(o.controller)]
@@ -110,31 +110,31 @@ def bump_table(result: WholeCarBumpResult) -> str:
         for cc in o.corners:
             for k, model in enumerate(MODELS):
                 m = cc.metrics_of(model)
-                row = f"{cc.corner if k == 0 else '':12s}{MODEL_LABELS[model]:8s}"
-                for q, (_, _, fmt, scale) in PEAK_COLUMNS.items():
+                row = f"{cc.corner if k == 0 else '':12s}{_MODEL_LABELS[model]:8s}"
+                for q, (_, _, fmt, scale) in _PEAK_COLUMNS.items():
                     row += fmt.format(m.peaks[q] * scale)
                 row += f"{m.suspension_limit_ratio:8.3f}{m.tyre_load_ratio:8.3f}"
                 lines.append(row + _events_cell(cc.events_of(model)))
             lines.append(f"{'':12s}{'MJ/lin-1':8s}" + "".join(
                 f"{relative(cc.peak_relative_difference[q]):>{w}s}"
-                for q, (_, w, _, _) in PEAK_COLUMNS.items()))
+                for q, (_, w, _, _) in _PEAK_COLUMNS.items()))
             for model in MODELS:
                 if cc.quarter_car.get(model) is None:
                     continue
                 label = "lin/QC-1" if model == "linear" else "MJ/QC-1"
                 lines.append(f"{'':12s}{label:8s}" + "".join(
                     _ratio_cell(cc.peak_ratio[model][q], w, flat=cc.flat_road)
-                    for q, (_, w, _, _) in PEAK_COLUMNS.items()))
-        lines.append(f"{'body':12s}{'':8s}" + "".join(f"{h:>13s}" for h in BODY_COLUMNS.values()))
+                    for q, (_, w, _, _) in _PEAK_COLUMNS.items()))
+        lines.append(f"{'body':12s}{'':8s}" + "".join(f"{h:>13s}" for h in _BODY_COLUMNS.values()))
         for model in MODELS:
             b = o.body_of(model)
-            lines.append(f"{'':12s}{MODEL_LABELS[model]:8s}" + "".join(
+            lines.append(f"{'':12s}{_MODEL_LABELS[model]:8s}" + "".join(
                 f"{b.peaks[q]:13.4f}" for q in BODY_QUANTITIES))
         lines.append(f"{'':12s}{'MJ/lin-1':8s}" + "".join(
             f"{relative(o.body_peak_relative_difference[q]):>13s}" for q in BODY_QUANTITIES))
         seat = {m: o.body_of(m).seat_comfort for m in MODELS}
         lines += wrap("seat (ISO 2631-1 Wk): " + "; ".join(
-            f"{MODEL_LABELS[m]} a_w {c.a_w_m_per_s2:.4f} m/s^2, VDV {c.vdv_m_per_s1_75:.4f} "
+            f"{_MODEL_LABELS[m]} a_w {c.a_w_m_per_s2:.4f} m/s^2, VDV {c.vdv_m_per_s1_75:.4f} "
             f"m/s^1.75, MTVV {c.mtvv_m_per_s2:.4f} m/s^2" for m, c in seat.items())
             + f" ({' / '.join(seat['mujoco'].comfort_reactions)})")
         held = [cc.corner for cc in o.corners if cc.holds_hard_limits]
@@ -167,7 +167,7 @@ def random_table(result: WholeCarRandomResult) -> str:
         for model in MODELS:
             case = result.case(controller.name, model)
             if case.any_diverged:
-                lines += wrap(f"{MODEL_LABELS[model]}: DIVERGED: "
+                lines += wrap(f"{_MODEL_LABELS[model]}: DIVERGED: "
                               f"{next(d for d in case.diverged if d)}")
                 continue
             for cc in case.corners:
@@ -177,14 +177,14 @@ def random_table(result: WholeCarRandomResult) -> str:
                 to_qc = cc.rms_ratio_to_quarter_car
                 z_max = s.car.axle(cc.corner).max_suspension_deflection_m
                 lines.append(
-                    f"{cc.corner:12s}{MODEL_LABELS[model]:8s}{m['sprung_accel_m_per_s2']:11.5f}"
+                    f"{cc.corner:12s}{_MODEL_LABELS[model]:8s}{m['sprung_accel_m_per_s2']:11.5f}"
                     f"{1e3 * m['suspension_deflection_m']:11.4f}{1e3 * m['tyre_deflection_m']:11.4f}"
                     f"{m['tyre_load_ratio']:11.5f}{ratio:>10s}"
                     f"{_ratio_cell(None if to_qc is None else to_qc['sprung_accel_m_per_s2'], 10)}"
                     f"{cc.max_peaks['suspension_deflection_m'] / z_max:10.3f}")
             body = {q: float(sum(v) / len(v)) for q, v in case.body_rms.items()}
             lines.append(f"{'':12s}{'body':8s}" + ", ".join(
-                f"{BODY_COLUMNS[q].split()[0]} {body[q]:.4f}" for q in BODY_QUANTITIES)
+                f"{_BODY_COLUMNS[q].split()[0]} {body[q]:.4f}" for q in BODY_QUANTITIES)
                 + " (rms)")
             if case.seat_a_w_m_per_s2 is not None:
                 a_w = float(np.mean(case.seat_a_w_m_per_s2))
