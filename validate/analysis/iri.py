@@ -53,10 +53,10 @@ MOVING_AVERAGE_M = 0.25
 STARTUP_M = 11.0
 DEFAULT_SEGMENT_M = 100.0
 # Spacing differences allowed by float rounding of printed distances (relative to dx).
-UNIFORM_SPACING_RTOL = 1e-6
+_UNIFORM_SPACING_RTOL = 1e-6
 # A segment length within this fraction of a sample from a whole number of samples.
-WHOLE_SAMPLES_RTOL = 1e-9
-M_PER_KM = 1000.0
+_WHOLE_SAMPLES_RTOL = 1e-9
+_M_PER_KM = 1000.0
 
 
 @dataclass(frozen=True)
@@ -136,7 +136,7 @@ def check_uniform_profile(distance_m: np.ndarray, elevation_m: np.ndarray) -> fl
                          f"not follow sample {i} ({x[i]!r} m)")
     dx = float((x[-1] - x[0]) / (x.size - 1))
     worst = int(np.argmax(np.abs(steps - dx)))
-    if abs(steps[worst] - dx) > UNIFORM_SPACING_RTOL * dx:
+    if abs(steps[worst] - dx) > _UNIFORM_SPACING_RTOL * dx:
         raise InputError(f"distance_m is not uniformly spaced: the step after {x[worst]!r} m "
                          f"is {steps[worst]!r} m against the mean {dx!r} m (resample first)")
     return dx
@@ -168,7 +168,7 @@ def _segment_samples(dx_m: float, segment_m: float | None, name: str = "segment_
         raise InputError(f"{name} must be a finite number > 0, got {segment_m!r}")
     ratio = seg / dx_m
     n = round(ratio) if math.isfinite(ratio) else 0  # 1e308 m over 0.1 m: not whole
-    if n < 1 or abs(n * dx_m - seg) > WHOLE_SAMPLES_RTOL * seg:
+    if n < 1 or abs(n * dx_m - seg) > _WHOLE_SAMPLES_RTOL * seg:
         raise InputError(f"{name} {seg!r} m is not a whole number of samples of {dx_m!r} m"
                          + (f" (the default; give {name})" if segment_m is None else ""))
     return int(n)
@@ -199,10 +199,10 @@ def _sayers_stroke(p: _Profile) -> np.ndarray:
 def _accumulate(stroke: np.ndarray, p: _Profile, m: int) -> IriResult:
     n_seg = stroke.size // m
     if not n_seg:  # m may be beyond what numpy can shape or count: no whole segment
-        return IriResult(float(stroke.mean() * M_PER_KM), np.empty(0), np.empty(0))
-    per_segment = stroke[:n_seg * m].reshape(n_seg, m).mean(axis=1) * M_PER_KM
+        return IriResult(float(stroke.mean() * _M_PER_KM), np.empty(0), np.empty(0))
+    per_segment = stroke[:n_seg * m].reshape(n_seg, m).mean(axis=1) * _M_PER_KM
     starts = p.start_m + np.arange(n_seg) * m * p.dx_m
-    return IriResult(float(stroke.mean() * M_PER_KM), starts, per_segment)
+    return IriResult(float(stroke.mean() * _M_PER_KM), starts, per_segment)
 
 
 def rollout_road(distance_m: np.ndarray, elevation_m: np.ndarray, *,

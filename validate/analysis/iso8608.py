@@ -7,7 +7,7 @@ and the class A-H that G_d(n0) falls in. The fit is made twice, with the wavines
 with w fixed at 2 (ISO 8608's simplified description): the same road can be class B one way
 and class A the other, so both are reported.
 
-Settings (stated in every result): Welch with a Hann window of `WELCH_SEGMENT_M` (100 m; half
+Settings (stated in every result): Welch with a Hann window of `_WELCH_SEGMENT_M` (100 m; half
 the profile when it is shorter than 200 m), 50 % overlap, a linear trend removed from each
 segment (the grade is not roughness), density scaling. The fit is a least-squares line in
 log G_d against log n over the band ISO 8608 classifies on, 0.011-2.83 cycle/m, narrowed to
@@ -36,21 +36,21 @@ from suite.errors import InputError
 from validate.analysis.iri import check_uniform_profile
 
 REFERENCE_SPATIAL_FREQ_CYCLE_PER_M = 0.1
-ISO_BAND_CYCLE_PER_M = (0.011, 2.83)
-WELCH_SEGMENT_M = 100.0
-WELCH_OVERLAP = 0.5
-FIXED_WAVINESS = 2.0
+_ISO_BAND_CYCLE_PER_M = (0.011, 2.83)
+_WELCH_SEGMENT_M = 100.0
+_WELCH_OVERLAP = 0.5
+_FIXED_WAVINESS = 2.0
 # The fit needs this many PSD bins in its band to say anything.
-MIN_FIT_BINS = 8
+_MIN_FIT_BINS = 8
 # (class, lower limit of G_d(n0) [m^3]); the upper limit is the next class's lower limit.
-CLASS_LOWER_LIMITS_M3 = (("A", 0.0), ("B", 32e-6), ("C", 128e-6), ("D", 512e-6),
-                         ("E", 2048e-6), ("F", 8192e-6), ("G", 32768e-6), ("H", 131072e-6))
+_CLASS_LOWER_LIMITS_M3 = (("A", 0.0), ("B", 32e-6), ("C", 128e-6), ("D", 512e-6),
+                          ("E", 2048e-6), ("F", 8192e-6), ("G", 32768e-6), ("H", 131072e-6))
 
 
 def road_class(g_d_n0_m3: float) -> str:
     """The ISO 8608 class letter of G_d(n0) [m^3] (module docstring)."""
     letter = "A"
-    for name, lower in CLASS_LOWER_LIMITS_M3:
+    for name, lower in _CLASS_LOWER_LIMITS_M3:
         if g_d_n0_m3 >= lower:
             letter = name
     return letter
@@ -86,14 +86,14 @@ class Iso8608Result:
     def settings(self) -> str:
         """The PSD and fit settings, in one line."""
         lo, hi = self.band_cycle_per_m
-        return (f"Welch, Hann window {self.welch_segment_m:g} m, {WELCH_OVERLAP:.0%} overlap, "
+        return (f"Welch, Hann window {self.welch_segment_m:g} m, {_WELCH_OVERLAP:.0%} overlap, "
                 f"linear detrend; log-log least squares over {lo:.3g}-{hi:.3g} cycle/m, "
                 f"bins weighted by 1/n")
 
     def to_json_dict(self) -> dict:
         return {"n0_cycle_per_m": REFERENCE_SPATIAL_FREQ_CYCLE_PER_M,
                 "band_cycle_per_m": list(self.band_cycle_per_m),
-                "welch_segment_m": self.welch_segment_m, "welch_overlap": WELCH_OVERLAP,
+                "welch_segment_m": self.welch_segment_m, "welch_overlap": _WELCH_OVERLAP,
                 "welch_window": "hann", "detrend": "linear", "settings": self.settings(),
                 "waviness_free": self.free.to_json_dict(),
                 "waviness_fixed": self.fixed.to_json_dict()}
@@ -102,27 +102,27 @@ class Iso8608Result:
 def classify(distance_m: np.ndarray, elevation_m: np.ndarray) -> Iso8608Result:
     """The ISO 8608 PSD, fits and classes of a profile (module docstring): distance_m (n,)
     [m] uniformly spaced, elevation_m (n,) [m]. InputError for a profile that is not uniform
-    or finite, or too short for MIN_FIT_BINS bins in the band."""
+    or finite, or too short for _MIN_FIT_BINS bins in the band."""
     dx = check_uniform_profile(distance_m, elevation_m)
     y = np.asarray(elevation_m, dtype=float)
-    nperseg = min(round(WELCH_SEGMENT_M / dx), y.size // 2)
+    nperseg = min(round(_WELCH_SEGMENT_M / dx), y.size // 2)
     segment_m = nperseg * dx
-    n_lo = max(ISO_BAND_CYCLE_PER_M[0], 2.0 / segment_m)
-    n_hi = min(ISO_BAND_CYCLE_PER_M[1], 0.25 / dx)
+    n_lo = max(_ISO_BAND_CYCLE_PER_M[0], 2.0 / segment_m)
+    n_hi = min(_ISO_BAND_CYCLE_PER_M[1], 0.25 / dx)
     n, psd = welch(y, fs=1.0 / dx, window="hann", nperseg=max(nperseg, 1),
-                   noverlap=int(nperseg * WELCH_OVERLAP), detrend="linear", scaling="density")
+                   noverlap=int(nperseg * _WELCH_OVERLAP), detrend="linear", scaling="density")
     band = (n >= n_lo) & (n <= n_hi) & (psd > 0)
-    if np.count_nonzero(band) < MIN_FIT_BINS:
+    if np.count_nonzero(band) < _MIN_FIT_BINS:
         raise InputError(f"the profile is {(y.size - 1) * dx:g} m long at {dx:g} m: too short "
                          f"for an ISO 8608 PSD fit ({np.count_nonzero(band)} PSD bins in "
-                         f"{n_lo:.3g}-{n_hi:.3g} cycle/m, {MIN_FIT_BINS} needed)")
+                         f"{n_lo:.3g}-{n_hi:.3g} cycle/m, {_MIN_FIT_BINS} needed)")
     log_n = np.log(n[band] / REFERENCE_SPATIAL_FREQ_CYCLE_PER_M)
     log_g = np.log(psd[band])
     weight = 1.0 / n[band]
     slope, intercept = np.polynomial.polynomial.polyfit(log_n, log_g, 1, w=np.sqrt(weight))[::-1]
     free_g = math.exp(intercept)
-    fixed_g = math.exp(float(np.sum(weight * (log_g + FIXED_WAVINESS * log_n)) / np.sum(weight)))
+    fixed_g = math.exp(float(np.sum(weight * (log_g + _FIXED_WAVINESS * log_n)) / np.sum(weight)))
     return Iso8608Result(
         n, psd, (float(n_lo), float(n_hi)), float(segment_m),
         Iso8608Fit(free_g, float(-slope), road_class(free_g), False),
-        Iso8608Fit(fixed_g, FIXED_WAVINESS, road_class(fixed_g), True))
+        Iso8608Fit(fixed_g, _FIXED_WAVINESS, road_class(fixed_g), True))
