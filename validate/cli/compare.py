@@ -15,8 +15,8 @@ from suite.errors import EXIT_OK, EXIT_VERDICT, InputError
 from suite.verdict import AGREEMENT_TOLERANCE
 
 # Built-in names first; anything else in --controllers is a controller file.
-BUILTIN_HELP = "paper-state, paper-output, lqr, skyhook, hinf"
-MAX_TESTS = 200
+_BUILTIN_HELP = "paper-state, paper-output, lqr, skyhook, hinf"
+_MAX_TESTS = 200
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -26,7 +26,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "report/compare); built aside and swapped in when complete")
     options.add_vehicle_arguments(p)
     p.add_argument("--controllers", default=None, metavar="LIST",
-                   help=f"comma-separated built-ins ({BUILTIN_HELP}; default all of them) and "
+                   help=f"comma-separated built-ins ({_BUILTIN_HELP}; default all of them) and "
                         f"controller files; the passive suspension is always the reference")
     options.add_controller_arguments(p)
     p.add_argument("--masses", default=None, metavar="KG,...",
@@ -71,7 +71,7 @@ def _numbers(option: str, text: str | None) -> tuple[float, ...] | None:
     return tuple(values)
 
 
-def check_delays_within_bound(what: str, delays_s, vehicle) -> None:
+def _check_delays_within_bound(what: str, delays_s, vehicle) -> None:
     """InputError unless one delay is within the vehicle's delay bound: the leaderboard's
     verdict is taken up to the bound (delays beyond it are shown only), so delays all beyond
     it leave nothing to rank (validate.scenarios.compare)."""
@@ -97,14 +97,14 @@ def _selection(args: argparse.Namespace) -> tuple[list[str], list[str]]:
     paths = [i for i in items if i not in BUILTIN_CONTROLLERS] + list(args.controller_files)
     for path in paths:
         if not Path(path).exists():
-            raise InputError(f"--controllers: {path!r} is neither a built-in ({BUILTIN_HELP}) "
+            raise InputError(f"--controllers: {path!r} is neither a built-in ({_BUILTIN_HELP}) "
                              f"nor an existing controller file")
     if len(set(items)) != len(items):
         raise InputError(f"--controllers: {args.controllers!r} names one twice")
     return names, paths
 
 
-def config_from_args(args: argparse.Namespace, *, progress=None):
+def _config_from_args(args: argparse.Namespace, *, progress=None):
     """The `CompareConfig` of the options, every input checked (InputError otherwise); the
     paper's designs for another vehicle are designed here (with progress)."""
     from validate.scenarios.compare import DEFAULT_N_ROADS, CompareConfig, controllers_of
@@ -131,9 +131,9 @@ def config_from_args(args: argparse.Namespace, *, progress=None):
                                  f"(the largest delay the suite simulates)")
         delays = tuple(options.delay_from_args(d, max(BUMP_TIMESTEP_S, RANDOM_TIMESTEP_S),
                                                "--delays-ms") for d in delays_ms)
-        check_delays_within_bound(f"--delays-ms {args.delays_ms!r}", delays, vehicle)
+        _check_delays_within_bound(f"--delays-ms {args.delays_ms!r}", delays, vehicle)
     n_roads = DEFAULT_N_ROADS if args.tests is None else cli.count("--tests", args.tests,
-                                                                    maximum=MAX_TESTS)
+                                                                    maximum=_MAX_TESTS)
     cli.count("--seed", args.seed, minimum=0)
     gamma2 = gamma2_from("--gamma2", args.gamma2)
     effects, _ = options.effects_from_args(args, vehicle.car)
@@ -155,7 +155,7 @@ def run(args: argparse.Namespace) -> int:
                               inputs={**options.input_files(args),
                                       "--controllers": _selection(args)[1]})
     start = time.perf_counter()
-    config = config_from_args(args, progress=options.progress)
+    config = _config_from_args(args, progress=options.progress)
 
     from validate.present import text
     from validate.present.folders import write_compare

@@ -65,7 +65,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                             "right, warp one diagonal against the other (roll, warp: full car)")
 
 
-def frequencies_from_text(text: str | None) -> tuple[float, ...]:
+def _frequencies_from_text(text: str | None) -> tuple[float, ...]:
     """--frequencies as Hz: LO:HI:N log-spaced (N >= 2 whole, 0 < LO < HI) or a comma list of
     positive numbers, at most MAX_FREQUENCIES and distinct; InputError naming the value
     otherwise."""
@@ -105,13 +105,13 @@ def run(args: argparse.Namespace) -> int:
 
     whole = whole_car_from_args(args)
     if whole is not None:
-        return run_whole_car(args, whole)
+        return _run_whole_car(args, whole)
     for option, value in (("--load-case", args.load_case), ("--post", args.post)):
         if value is not None and not (option == "--post" and value == "heave"):
             raise InputError(f"{option} {value} needs a whole car (--vehicle paper-half-car, "
                              f"paper-full-car, ...); a quarter car has one wheel")
     vehicle = options.vehicle_from_args(args)
-    frequencies = frequencies_from_text(args.frequencies)
+    frequencies = _frequencies_from_text(args.frequencies)
     chosen = options.controllers_from_args(args, args.controller or "state")
 
     def sweep_of(swept, delay_s: float) -> FrfSweep:
@@ -127,10 +127,10 @@ def run(args: argparse.Namespace) -> int:
 
     result = run_frf(sweep)
     return _write_and_print(args, result, frf_figure(result, vehicle_name=vehicle.name),
-                            vehicle.name, summary(result, vehicle_name=vehicle.name))
+                            vehicle.name, _summary(result, vehicle_name=vehicle.name))
 
 
-def run_whole_car(args: argparse.Namespace, car) -> int:
+def _run_whole_car(args: argparse.Namespace, car) -> int:
     """`validate frf` on a whole car: check every input and the folder, measure every corner
     on both models, swap the folder in, print the findings."""
     import validate.cli.whole_car as whole_car
@@ -140,7 +140,7 @@ def run_whole_car(args: argparse.Namespace, car) -> int:
         raise InputError(f"--mass {args.mass:g}: a whole car's load case sets every corner's "
                          f"mass (give --load-case)")
     load_case = car.load_case(args.load_case)
-    frequencies = frequencies_from_text(args.frequencies)
+    frequencies = _frequencies_from_text(args.frequencies)
     args.controller = args.controller or "state"  # frf's default, not the bump's "all"
     chosen = whole_car.controllers_from_args(args, car)
 
@@ -158,7 +158,7 @@ def run_whole_car(args: argparse.Namespace, car) -> int:
 
     result = run_whole_car_frf(sweep)
     return _write_and_print(args, result, whole_car_frf_figure(result), car.name,
-                            whole_car_summary(result))
+                            _whole_car_summary(result))
 
 
 def _checked_sweep(args: argparse.Namespace, chosen, vehicle_name: str, delay_bound_s: float,
@@ -201,7 +201,7 @@ def _write_and_print(args: argparse.Namespace, result, figure, vehicle_name: str
     return EXIT_OK
 
 
-def whole_car_summary(result) -> str:
+def _whole_car_summary(result) -> str:
     """What `validate frf` prints for a whole car: per controller the worst differences of
     both models against the exact analysis, and the whole car against its corners' quarter
     cars."""
@@ -225,7 +225,7 @@ def whole_car_summary(result) -> str:
     return "\n".join(lines)
 
 
-def summary(result, *, vehicle_name: str) -> str:
+def _summary(result, *, vehicle_name: str) -> str:
     """What `validate frf` prints: per controller the worst differences against the exact
     analysis, and the H-inf replay."""
     s = result.sweep

@@ -18,7 +18,7 @@ import numpy as np
 from suite import cli, files
 from suite.errors import EXIT_OK, InputError
 
-TXT_SUFFIX = ".txt"
+_TXT_SUFFIX = ".txt"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -40,7 +40,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="also write the IRI per segment and the ISO 8608 fits as JSON")
 
 
-def read_txt(path: Path) -> tuple[np.ndarray, np.ndarray]:
+def _read_txt(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """(distance (n,) [m], elevation (n,) [m]) of a two-column text profile: blank lines and
     lines starting with # skipped, every other line exactly two numbers (InputError naming
     the file and line)."""
@@ -66,17 +66,17 @@ def read_txt(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return np.array(x), np.array(y)
 
 
-def read_track(args: argparse.Namespace) -> tuple[np.ndarray, np.ndarray, str]:
+def _read_track(args: argparse.Namespace) -> tuple[np.ndarray, np.ndarray, str]:
     """(distance [m], elevation [m], what the file states) of the profile's one track."""
     path = args.file
-    if path.suffix.lower() == TXT_SUFFIX:
+    if path.suffix.lower() == _TXT_SUFFIX:
         if args.fill_nan is not None:
             raise InputError(f"--fill-nan is for CSV and CRG profiles, not {path}")
         if args.track_offset_m != 0.0:
             raise InputError(f"--track-offset-m: road {path} has one track")
         from validate.sim.profiles import check_grid
 
-        x, y = read_txt(path)
+        x, y = _read_txt(path)
         check_grid(str(path), x, y[None, :], np.zeros(1))  # the caps of validate road's files
         return x, y, "distance [m], elevation [m] (two columns)"
     from validate.sim.profiles import describe_nan, read_profile
@@ -104,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json is not None:
         files.check_output_file("--json", args.json)
         files.check_distinct({"--json": args.json}, {"FILE": [args.file]})
-    x, y, units = read_track(args)
+    x, y, units = _read_track(args)
     try:
         dx = iri.check_profile(x, y, segment_m=args.segment_m, segment_name="--segment-m")
     except InputError as exc:

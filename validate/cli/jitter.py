@@ -39,7 +39,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                                         "stays 0")
 
 
-def controllers_from_args(args: argparse.Namespace, vehicle):
+def _controllers_from_args(args: argparse.Namespace, vehicle):
     """(the active controllers to sweep, the note every output carries or None): those of
     every command's "all" (options.controllers_from_args: the published designs, named state
     and output, on the paper's vehicle or on another with --allow-foreign-gains, and every
@@ -61,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     from validate.scenarios.jitter import jitter_sweep, run_jitter
 
     vehicle = options.vehicle_from_args(args)
-    controllers, note = controllers_from_args(args, vehicle)
+    controllers, note = _controllers_from_args(args, vehicle)
     sweep = jitter_sweep(vehicle, controllers=controllers, reduced=args.reduced,
                          smoke=args.smoke)
     files.check_output_folder("--out", args.out, command="validate jitter",

@@ -29,27 +29,24 @@ from validate.sim.defaults import (  # noqa: F401 (the time steps re-exported)
     RANDOM_TIMESTEP_S,
 )
 
-RECORDINGS_DIR = Path("recordings")
-# More seeded roads than this is a typo: the RMS over a whole road period barely depends on
-# the road (only the phases of eq. (45) are random; measured spread 1.3e-3 over 50 roads).
-MAX_RANDOM_TESTS = 100_000
-DELAY_PROFILE_SYNTAX = ("constant (--delay-ms); sinusoidal,min_ms=A,max_ms=B,rate_hz=F; "
-                        "sawtooth,min_ms=A,max_ms=B,rate_hz=F; random,min_ms=A,max_ms=B"
-                        "[,hold_probability=P][,seed=S][,period_ms=T]; "
-                        "packet-loss,loss_probability=P[,seed=S][,period_ms=T] (delay --delay-ms)")
-LOAD_EVENT_SYNTAX = ("step,time_s=T,mass_kg=M or ramp,time_s=T,mass_kg=M,duration_s=D (M may be "
-                     "negative; bump: T from the start of the run, random: from the start of the "
-                     "RMS window)")
+_RECORDINGS_DIR = Path("recordings")
+_DELAY_PROFILE_SYNTAX = ("constant (--delay-ms); sinusoidal,min_ms=A,max_ms=B,rate_hz=F; "
+                         "sawtooth,min_ms=A,max_ms=B,rate_hz=F; random,min_ms=A,max_ms=B"
+                         "[,hold_probability=P][,seed=S][,period_ms=T]; "
+                         "packet-loss,loss_probability=P[,seed=S][,period_ms=T] (delay --delay-ms)")
+_LOAD_EVENT_SYNTAX = ("step,time_s=T,mass_kg=M or ramp,time_s=T,mass_kg=M,duration_s=D (M may be "
+                      "negative; bump: T from the start of the run, random: from the start of the "
+                      "RMS window)")
 # SPEC kinds: (required keys, optional keys). Delays in ms and rates in Hz at the edge, as
 # --delay-ms; converted to SI once, here.
-DELAY_PROFILE_KINDS = {
+_DELAY_PROFILE_KINDS = {
     "constant": ((), ()),
     "sinusoidal": (("min_ms", "max_ms", "rate_hz"), ()),
     "sawtooth": (("min_ms", "max_ms", "rate_hz"), ()),
     "random": (("min_ms", "max_ms"), ("hold_probability", "seed", "period_ms")),
     "packet-loss": (("loss_probability",), ("seed", "period_ms")),
 }
-LOAD_EVENT_KINDS = {
+_LOAD_EVENT_KINDS = {
     "step": (("time_s", "mass_kg"), ()),
     "ramp": (("time_s", "mass_kg", "duration_s"), ()),
 }
@@ -78,7 +75,7 @@ def add_scenario_arguments(p: argparse.ArgumentParser, *, default_timestep_s: fl
                    help="actuator delay tau [ms], a whole number of time steps (default 0)")
     p.add_argument("--delay-profile", default=None, metavar="SPEC",
                    help="a time-varying delay instead of the constant --delay-ms (outside the "
-                        "paper's certificate): " + DELAY_PROFILE_SYNTAX)
+                        "paper's certificate): " + _DELAY_PROFILE_SYNTAX)
     p.add_argument("--controller", choices=("passive", "state", "output", "all"), default=None,
                    help="which built-in controllers to run: the published gains serve state and "
                         "output (default all for the paper's vehicle or with "
@@ -100,11 +97,11 @@ def add_scenario_arguments(p: argparse.ArgumentParser, *, default_timestep_s: fl
                              "is known)")
     beyond.add_argument("--load-event", action="append", default=[], metavar="SPEC",
                         help="the sprung mass changes during the run (repeatable): "
-                             + LOAD_EVENT_SYNTAX)
+                             + _LOAD_EVENT_SYNTAX)
     p.add_argument("--timestep-s", type=cli.number, default=default_timestep_s, metavar="DT",
                    help=f"simulation time step in (0, 0.01] s (default {default_timestep_s:g}; "
                         f"RK4, the delay must be whole steps)")
-    add_output_arguments(p)
+    _add_output_arguments(p)
 
 
 def show_mass_as_required(p: argparse.ArgumentParser) -> None:
@@ -132,7 +129,7 @@ def add_effects_arguments(p: argparse.ArgumentParser) -> argparse._ArgumentGroup
     return effects
 
 
-MAX_WORKERS = 1024
+_MAX_WORKERS = 1024
 
 
 def add_cluster_arguments(p: argparse.ArgumentParser) -> None:
@@ -150,7 +147,7 @@ def check_cluster_arguments(args: argparse.Namespace) -> None:
     from suite.cluster import check_scheduler_address
 
     if args.workers is not None:
-        cli.count("--workers", args.workers, minimum=1, maximum=MAX_WORKERS)
+        cli.count("--workers", args.workers, minimum=1, maximum=_MAX_WORKERS)
         if args.scheduler is not None:
             raise InputError("give --workers or --scheduler, not both")
     if args.scheduler is not None:
@@ -180,14 +177,14 @@ def add_controller_arguments(p: argparse.ArgumentParser) -> None:
                         "--gains is the older spelling): static gains take the place of the "
                         "built-in of their feedback kind, others are added; each result is "
                         "named by the file")
-    add_python_controller_argument(p)
+    _add_python_controller_argument(p)
     p.add_argument("--fmu-controller", action="append", default=[], metavar="PATH.fmu",
                    help="allow the co-simulation FMU PATH.fmu to run as a controller, mapped "
                         "by a --controller-file of kind fmu that names it (repeatable). This runs "
                         "the FMU's binary: name only FMUs you trust")
 
 
-def add_python_controller_argument(p: argparse.ArgumentParser) -> None:
+def _add_python_controller_argument(p: argparse.ArgumentParser) -> None:
     """--python-controller PATH.py:Class, repeatable."""
     p.add_argument("--python-controller", action="append", default=[], metavar="PATH.py:Class",
                    help="run the class Class defined in the Python file PATH.py as a controller "
@@ -204,7 +201,7 @@ def add_strict_argument(p: argparse.ArgumentParser, help: str | None = None) -> 
     p.add_argument("--strict", action="store_true", help=help or STRICT_HELP)
 
 
-def add_output_arguments(p: argparse.ArgumentParser) -> None:
+def _add_output_arguments(p: argparse.ArgumentParser) -> None:
     """--json, --recording, --no-recording, --csv and --strict."""
     add_strict_argument(p)
     p.add_argument("--json", type=Path, default=None, metavar="FILE", help="write results as JSON")
@@ -231,18 +228,6 @@ def vehicle_from_args(args: argparse.Namespace):
     return args._vehicle
 
 
-def car_from_args(args: argparse.Namespace):
-    """The true car to simulate: the vehicle at --mass (and --tyre-damping-n-s-per-m),
-    checked as the scenario factories check it (validate.scenarios.inputs.quarter_car)."""
-    from validate.scenarios import inputs
-
-    return inputs.quarter_car(vehicle_from_args(args), names(),
-                              mass_kg=args.mass,
-                              tyre_damping_n_s_per_m=args.tyre_damping_n_s_per_m,
-                              allow_mass_outside_range=args.allow_mass_outside_range,
-                              warn=warn)
-
-
 def warn(message: str) -> None:
     """A warning of the checks (a mass outside the design range, allowed), on stderr."""
     cli.warn(f"validate: warning: {message}")
@@ -250,7 +235,7 @@ def warn(message: str) -> None:
 
 # How the command line spells the keywords of the scenario factories in their messages
 # (validate.scenarios.inputs): the option, in the option's unit.
-OPTION_OF_KEYWORD = {
+_OPTION_OF_KEYWORD = {
     "mass_kg": "--mass", "estimated_mass_kg": "--estimated-mass-kg",
     "allow_mass_outside_range": "--allow-mass-outside-range",
     "allow_foreign_gains": "--allow-foreign-gains",
@@ -270,13 +255,13 @@ OPTION_OF_KEYWORD = {
 
 
 def names(args: argparse.Namespace | None = None, **overrides):
-    """The Names of the command line (OPTION_OF_KEYWORD; each load event named by its
+    """The Names of the command line (_OPTION_OF_KEYWORD; each load event named by its
     --load-event SPEC of `args`; `overrides` for a command whose option for a keyword
     differs, e.g. timestep_s="--random-timestep-s")."""
     from validate.scenarios.inputs import Names, Option
 
-    events = {} if args is None else load_event_names(args)
-    table = {**OPTION_OF_KEYWORD, **events, **overrides}
+    events = {} if args is None else _load_event_names(args)
+    table = {**_OPTION_OF_KEYWORD, **events, **overrides}
     return Names({k: Option(*v) if isinstance(v, tuple) else Option(v) for k, v in table.items()})
 
 
@@ -444,8 +429,8 @@ def delay_from_args(delay_ms: float | None, timestep_s: float, option: str = "--
                         None)[0]
 
 
-def parse_spec(option: str, text: str, kinds: dict[str, tuple[tuple[str, ...], tuple[str, ...]]]
-               ) -> tuple[str, dict[str, str]]:
+def _parse_spec(option: str, text: str, kinds: dict[str, tuple[tuple[str, ...], tuple[str, ...]]]
+                ) -> tuple[str, dict[str, str]]:
     """A SPEC of the form `kind,key=value,...` as (kind, {key: value text}), every key known to
     its kind and every required one given (InputError naming the option, the SPEC and the key)."""
     where = f"{option} {text!r}"
@@ -515,7 +500,7 @@ def _spec_whole_steps(where: str, key: str, text: str, value_s: float, timestep_
                          f"{timestep_s!r} s")
 
 
-def delay_profile_from_args(args: argparse.Namespace, timestep_s: float):
+def _delay_profile_from_args(args: argparse.Namespace, timestep_s: float):
     """(delay_s, DelayProfile or None) of --delay-ms and --delay-profile, checked against the
     time step (InputError naming the option, the key and its value). Without --delay-profile
     the constant --delay-ms of the paper's loop (profile None). A sinusoidal, sawtooth or
@@ -527,7 +512,7 @@ def delay_profile_from_args(args: argparse.Namespace, timestep_s: float):
     text = args.delay_profile
     if text is None:
         return delay_s, None
-    kind, v = parse_spec("--delay-profile", text, DELAY_PROFILE_KINDS)
+    kind, v = _parse_spec("--delay-profile", text, _DELAY_PROFILE_KINDS)
     where = f"--delay-profile {text!r}"
     if kind == "constant":
         return delay_s, DelayProfile.constant(delay_s)
@@ -574,20 +559,20 @@ def loop_from_args(args: argparse.Namespace, timestep_s: float) -> dict[str, Any
     """The keywords of the quarter car's scenario factories (bump, random) for its delay and
     the loop beyond the paper's (validate.sim.loop): one place, so that an extension's option
     reaches every command that has it."""
-    delay_s, delay_profile = delay_profile_from_args(args, timestep_s)
+    delay_s, delay_profile = _delay_profile_from_args(args, timestep_s)
     return dict(delay_s=delay_s, delay_profile=delay_profile,
                 estimated_mass_kg=args.estimated_mass_kg, mass_estimator=args.mass_estimator,
-                load_events=load_events_from_args(args))
+                load_events=_load_events_from_args(args))
 
 
-def load_events_from_args(args: argparse.Namespace):
+def _load_events_from_args(args: argparse.Namespace):
     """The LoadEvents of every --load-event SPEC (the syntax and each number checked here,
-    naming the SPEC; their place in the run by the scenario factory, `load_event_names`)."""
+    naming the SPEC; their place in the run by the scenario factory, `_load_event_names`)."""
     from validate.sim.load import LoadEvent
 
     events = []
     for text in getattr(args, "load_event", []) or []:
-        kind, v = parse_spec("--load-event", text, LOAD_EVENT_KINDS)
+        kind, v = _parse_spec("--load-event", text, _LOAD_EVENT_KINDS)
         where = f"--load-event {text!r}"
         time_s = _spec_number(where, "time_s", v["time_s"], minimum=0.0)
         mass_kg = _spec_number(where, "mass_kg", v["mass_kg"], nonzero=True)
@@ -599,7 +584,7 @@ def load_events_from_args(args: argparse.Namespace):
     return tuple(events)
 
 
-def load_event_names(args: argparse.Namespace) -> dict[str, str]:
+def _load_event_names(args: argparse.Namespace) -> dict[str, str]:
     """Names overrides that name each load event by its --load-event SPEC."""
     return {f"load_events[{i}]": f"--load-event {text!r}"
             for i, text in enumerate(getattr(args, "load_event", []) or [])}
@@ -628,16 +613,16 @@ def recording_path(args: argparse.Namespace, default_name: str) -> Path | None:
         return None
     if args.recording is not None:
         return args.recording
-    if RECORDINGS_DIR.exists() and not RECORDINGS_DIR.is_dir():
-        raise InputError(f"the default recordings folder {str(RECORDINGS_DIR)!r} is not a folder "
+    if _RECORDINGS_DIR.exists() and not _RECORDINGS_DIR.is_dir():
+        raise InputError(f"the default recordings folder {str(_RECORDINGS_DIR)!r} is not a folder "
                          f"(give --recording FILE or --no-recording)")
     try:
-        RECORDINGS_DIR.mkdir(exist_ok=True)
+        _RECORDINGS_DIR.mkdir(exist_ok=True)
     except OSError as exc:
-        raise InputError(f"cannot create the default recordings folder {str(RECORDINGS_DIR)!r}: "
+        raise InputError(f"cannot create the default recordings folder {str(_RECORDINGS_DIR)!r}: "
                          f"{exc.strerror or exc} (give --recording FILE or --no-recording)") from None
     # the name holds names from files (controllers, vehicle, load case): made safe here
-    return files.path_in(RECORDINGS_DIR, default_name.removesuffix(".rrd"), ".rrd")
+    return files.path_in(_RECORDINGS_DIR, default_name.removesuffix(".rrd"), ".rrd")
 
 
 @dataclass(frozen=True)
@@ -686,7 +671,7 @@ def csv_writer(args: argparse.Namespace, data: Callable[[Any], bytes]) -> Writer
                   f"time series written to {args.csv}")
 
 
-def check_outputs(args: argparse.Namespace, writers: Sequence[Writer]) -> None:
+def _check_outputs(args: argparse.Namespace, writers: Sequence[Writer]) -> None:
     """Every output of a simulating command checked before any work: each writable, distinct
     from every other and from every input file."""
     for w in writers:
@@ -710,14 +695,14 @@ def simulate(args: argparse.Namespace, scenario: Any, *, compute: Callable[..., 
     writer: an output not asked for), compute the scenario (with progress), then write the
     files and print the table."""
     chosen = [w for w in writers if w is not None]
-    check_outputs(args, chosen)
+    _check_outputs(args, chosen)
     result = compute(scenario, progress=progress)
-    return write_then_print(result, chosen, table=table, diverged=result.any_diverged,
-                            strict=getattr(args, "strict", False))
+    return _write_then_print(result, chosen, table=table, diverged=result.any_diverged,
+                             strict=getattr(args, "strict", False))
 
 
-def write_then_print(result: Any, writers: Sequence[Writer], *, table: Callable[[Any], str],
-                     diverged: bool, strict: bool = False) -> int:
+def _write_then_print(result: Any, writers: Sequence[Writer], *, table: Callable[[Any], str],
+                      diverged: bool, strict: bool = False) -> int:
     """Write every output first, then print the table, where each went (a broken stdout
     loses no file) and the verdict line; exit 1 if any rollout diverged (reported as such in
     all of them) or, with `strict`, a controller under test broke something, else 0."""

@@ -10,10 +10,10 @@ import validate.cli.options as options
 from suite import cli, files
 from suite.errors import EXIT_OK, EXIT_VERDICT
 
-STRICT_REPORT = ("exit 1 when a controller breaks a hard limit on a bump or road of the report, is "
-                 "unstable, its gains are not certified, or MuJoCo and the linear model differ "
-                 "by more than 1e-3 (relative); without it these are in the verdict line and "
-                 "the exit stays 0")
+_STRICT_REPORT = ("exit 1 when a controller breaks a hard limit on a bump or road of the report, is "
+                  "unstable, its gains are not certified, or MuJoCo and the linear model differ "
+                  "by more than 1e-3 (relative); without it these are in the verdict line and "
+                  "the exit stays 0")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -39,10 +39,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                                       f"and moves the RMS ratios by <= 4e-3); the delays are "
                                       f"chosen on its grid")
     options.add_cluster_arguments(p)
-    options.add_strict_argument(p, help=STRICT_REPORT)
+    options.add_strict_argument(p, help=_STRICT_REPORT)
 
 
-def config_from_args(args: argparse.Namespace):
+def _config_from_args(args: argparse.Namespace):
     """The `ReportConfig` of the options, every input checked (InputError otherwise): the
     controllers of every command's "all" (options.controllers_from_args), laid out by role.
     The report chooses its delays on the time grid of --random-timestep-s (any bound works)."""
@@ -60,7 +60,7 @@ def config_from_args(args: argparse.Namespace):
 def run(args: argparse.Namespace) -> int:
     """Check the inputs, every scenario and the output folder, compute the report, swap
     the folder in, print the summary."""
-    config = config_from_args(args)
+    config = _config_from_args(args)
     config.check()  # every scenario of the report within the work caps, before any work
     files.check_output_folder("--out", args.out, command="validate report",
                               inputs=options.input_files(args))

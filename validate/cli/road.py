@@ -13,8 +13,8 @@ from validate.sim.defaults import RANDOM_TIMESTEP_S
 
 # The quarter car's loop extensions of add_scenario_arguments that a measured road does not
 # take (its loop is the paper's: one constant delay, the mass known).
-NOT_HERE = {"delay_profile": "--delay-profile", "estimated_mass_kg": "--estimated-mass-kg",
-            "mass_estimator": "--mass-estimator", "load_event": "--load-event"}
+_NOT_HERE = {"delay_profile": "--delay-profile", "estimated_mass_kg": "--estimated-mass-kg",
+             "mass_estimator": "--mass-estimator", "load_event": "--load-event"}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -49,13 +49,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _refuse_extensions(args: argparse.Namespace) -> None:
-    for key, option in NOT_HERE.items():
+    for key, option in _NOT_HERE.items():
         if getattr(args, key, None) not in (None, [], ()):
             raise InputError(f"{option} does not apply to validate road: its loop has one "
                              f"constant delay (--delay-ms) and the mass known")
 
 
-def scenario_from_args(args: argparse.Namespace):
+def _scenario_from_args(args: argparse.Namespace):
     """The scenario of the options, from the factory `road()` uses
     (validate.scenarios.road.road_scenario), every input checked."""
     import validate.cli.whole_car as whole_car
@@ -95,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
     from validate.scenarios.road import RoadScenario, run_road
     from validate.scenarios.whole_car import run_whole_car_bump
 
-    scenario = scenario_from_args(args)
+    scenario = _scenario_from_args(args)
     for line in getattr(scenario, "warnings", ()):
         cli.warn(f"validate: warning: {line}")
     name = getattr(scenario, "vehicle_name", None) or scenario.car.name

@@ -133,7 +133,7 @@ def _warn(args: argparse.Namespace, scenario) -> None:
     options.note_passive_only(args, scenario.controllers, scenario.car.name)
 
 
-def bump_scenario_from_args(args: argparse.Namespace, vehicle: WholeCar):
+def _bump_scenario_from_args(args: argparse.Namespace, vehicle: WholeCar):
     """The `WholeCarBumpScenario` of the options, from the factory `validate.bump` uses
     (validate.scenarios.whole_car.whole_car_bump_scenario), every input checked."""
     from validate.scenarios.whole_car import whole_car_bump_scenario
@@ -146,7 +146,7 @@ def bump_scenario_from_args(args: argparse.Namespace, vehicle: WholeCar):
         **shared)
 
 
-def random_scenario_from_args(args: argparse.Namespace, vehicle: WholeCar):
+def _random_scenario_from_args(args: argparse.Namespace, vehicle: WholeCar):
     """The `WholeCarRandomScenario` of the options, from the factory `validate.random_road`
     uses (validate.scenarios.whole_car.whole_car_random_scenario), every input checked."""
     from validate.scenarios.whole_car import whole_car_random_scenario
@@ -166,7 +166,7 @@ def run_bump(args: argparse.Namespace, vehicle: WholeCar) -> int:
     from validate.present.whole_car import bump_json, bump_recording_name, bump_table
     from validate.scenarios.whole_car import run_whole_car_bump
 
-    scenario = bump_scenario_from_args(args, vehicle)
+    scenario = _bump_scenario_from_args(args, vehicle)
     _warn(args, scenario)
     return options.simulate(args, scenario, compute=run_whole_car_bump, table=bump_table, writers=[
         options.json_writer(args, bump_json),
@@ -182,7 +182,7 @@ def run_random(args: argparse.Namespace, vehicle: WholeCar) -> int:
     from validate.present.whole_car import random_json, random_recording_name, random_table
     from validate.scenarios.whole_car import run_whole_car_random
 
-    scenario = random_scenario_from_args(args, vehicle)
+    scenario = _random_scenario_from_args(args, vehicle)
     _warn(args, scenario)
     return options.simulate(args, scenario, compute=run_whole_car_random, table=random_table,
                             writers=[options.json_writer(args, random_json),
