@@ -10,11 +10,12 @@ import json
 import numpy as np
 import pytest
 from gfm import check_markdown
+from support_recording import read_text_documents
 
 from suite.errors import EXIT_BAD_INPUT, EXIT_OK
 from validate.cli import main
 from validate.present.formats import TERMINAL_WIDTH
-from validate.present.recording import read_scalar_series, read_text_documents
+from validate.present.recording import read_scalar_series
 
 FAST = ["--timestep-s", "1e-3"]
 SINUSOID = "sinusoidal,min_ms=10,max_ms=50,rate_hz=2"

@@ -4,6 +4,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from support_recording import read_text_logs
 
 from designer.parameters import PAPER_CAR
 from mjcf.errors import ModelError
@@ -11,7 +12,6 @@ from mjcf.quarter_car import Effects, build_model
 from suite.errors import EXIT_BAD_INPUT
 from validate.analysis.events import intervals
 from validate.cli import main
-from validate.present.recording import read_text_logs
 from validate.scenarios.bump import BumpScenario, run_bump
 from validate.sim.controllers import select_controllers
 from validate.sim.roads import Bump, kmh_to_m_per_s

@@ -8,13 +8,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support_recording import read_text_documents
 
 import validate
 from designer.vehicles import load
 from suite.errors import EXIT_BAD_INPUT, EXIT_OK, InputError
 from validate.analysis.iri import iri_m_per_km
 from validate.cli import main
-from validate.present.recording import read_text_documents
 from validate.scenarios.road import road_scenario, run_road
 from validate.scenarios.whole_car import WholeCarBumpResult
 from validate.sim.controllers import select_controllers

@@ -5,13 +5,14 @@ import json
 
 import numpy as np
 import pytest
+from support_recording import read_image_entities, read_text_documents
 
 from designer.gains import paper_gains
 from designer.parameters import PAPER_CAR
 from mjcf.quarter_car import build_model
 from suite.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_VERDICT
 from validate.cli import main
-from validate.present.recording import read_image_entities, read_scalar_series, read_text_documents
+from validate.present.recording import read_scalar_series
 from validate.scenarios.random import RMS_QUANTITIES, RandomScenario, run_random
 from validate.sim.batch import rollout_linear_batch, rollout_mujoco_batch
 from validate.sim.controllers import select_controllers

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+from support_recording import read_blueprint, read_series_styles, read_text_logs
 
 from designer.vehicles import load_whole_car
 from suite.errors import EXIT_OK
@@ -19,10 +20,7 @@ from validate.present.recording import (
     MODEL_STYLE,
     OVERVIEW_TAB,
     RANGE_MANTISSAS,
-    read_blueprint,
     read_scalar_series,
-    read_series_styles,
-    read_text_logs,
     symmetric_range,
 )
 

@@ -7,13 +7,14 @@ import json
 
 import numpy as np
 import pytest
+from support_recording import read_text_documents
 
 import validate.scenarios.whole_car as scenarios
 from suite import cli
 from suite.errors import EXIT_OK, EXIT_VERDICT, InputError
 from validate.cli import bump, random
 from validate.cli import whole_car as wc
-from validate.present.recording import read_scalar_series, read_text_documents
+from validate.present.recording import read_scalar_series
 from validate.present.whole_car import bump_table, random_table
 from validate.sim.whole_car import BODY_QUANTITIES
 

@@ -43,8 +43,8 @@ _CONTROLLER_LINESTYLES = ("-", ":", "--", "-.")
 # Characters per inch of figure width a suptitle at the default font takes (measured: DejaVu
 # Sans 12 pt is ~11 characters per inch), so a long title is wrapped instead of cut.
 _TITLE_CHARS_PER_INCH = 11
-MODEL_STYLE = {"mujoco": dict(linestyle="-", linewidth=2.5, alpha=0.5),
-               "linear": dict(linewidth=0.9, dashes=(3, 2))}
+_MODEL_STYLE = {"mujoco": dict(linestyle="-", linewidth=2.5, alpha=0.5),
+                "linear": dict(linewidth=0.9, dashes=(3, 2))}
 _CONTROLLER_TITLES = {"state": "full state feedback", "output": "static output feedback"}
 _BUMP_PANELS = (("sprung_accel_m_per_s2", "sprung mass acceleration [m/s$^2$]"),
                 ("suspension_deflection_m", "suspension deflection $x_1$ [m]"),
@@ -218,7 +218,7 @@ def psd_figure(result: RandomResult, *, controller: str, delay_s: float,
                     continue
                 band = (c.psd_freq_hz > 0) & (c.psd_freq_hz <= road_max_hz * (1 + 1e-9))
                 f, p = c.psd_freq_hz[band], c.psd_accel_m2_per_s4_per_hz[band]
-                style = dict(MODEL_STYLE[model], color=color)
+                style = dict(_MODEL_STYLE[model], color=color)
                 label = f"{'passive' if name == 'passive' else 'active'} ({model})"
                 ax.loglog(f, p, label=label, **style)
         ax.set_xlim(road.fundamental_rad_per_s / (2 * np.pi), road_max_hz)
@@ -386,7 +386,7 @@ def random_psd_figure(result: RandomResult) -> Figure:
                 continue
             band = (case.psd_freq_hz > 0) & (case.psd_freq_hz <= road_max_hz * (1 + 1e-9))
             ax.loglog(case.psd_freq_hz[band], case.psd_accel_m2_per_s4_per_hz[band],
-                      color=colors[c.name], **MODEL_STYLE[model],
+                      color=colors[c.name], **_MODEL_STYLE[model],
                       label=f"{c.name} ({'MuJoCo' if model == 'mujoco' else 'linear'})")
     ax.set_xlim(road.fundamental_rad_per_s / (2 * np.pi), road_max_hz)
     ax.set_xlabel("frequency [Hz]")
@@ -511,7 +511,7 @@ def jitter_figure(result) -> Figure:
                 for model in ("mujoco", "linear"):
                     y = np.array([getattr(p.models[model], quantity) for p in points])
                     shown = np.where(np.isfinite(y), np.minimum(y, top), top)
-                    ax.plot(a_ms, shown, color=color, **MODEL_STYLE[model])
+                    ax.plot(a_ms, shown, color=color, **_MODEL_STYLE[model])
                     inside = np.array([p.certificate is not None and p.certificate.inside
                                        for p in points])
                     if model == "mujoco" and inside.any():
@@ -542,8 +542,8 @@ def jitter_figure(result) -> Figure:
                                  else "bump peak accel [m/s$^2$]"))
     handles = [Line2D([], [], color=_jitter_color(k, r, s.rates_hz), linewidth=2.5,
                       label=jitter_series_label(k, r)) for k, r in series_keys]
-    handles += [Line2D([], [], color="gray", **MODEL_STYLE["mujoco"], label="MuJoCo"),
-                Line2D([], [], color="gray", **MODEL_STYLE["linear"], label="linear"),
+    handles += [Line2D([], [], color="gray", **_MODEL_STYLE["mujoco"], label="MuJoCo"),
+                Line2D([], [], color="gray", **_MODEL_STYLE["linear"], label="linear"),
                 Line2D([], [], color="tab:red", marker="X", markeredgecolor="black",
                        linestyle="none", markersize=9, label="first failure"),
                 Line2D([], [], color="gray", linestyle=":", label="constant-delay margin")]

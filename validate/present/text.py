@@ -24,7 +24,7 @@ _ROW_LABELS = {
 }
 
 
-def agreement(x: float | None) -> str:
+def _agreement(x: float | None) -> str:
     """A MuJoCo-linear relative difference, always in e-notation ('+2.8e-06', '0', '-'): a
     column of them reads as one (relative() switches to percent above 5e-6)."""
     if x is None or not math.isfinite(x):
@@ -72,7 +72,7 @@ def _comparison_rows(c: ModelComparison) -> list[str]:
             lin_vs_p, mj_vs_p = (lin - p.value) / p.value, (mj - p.value) / p.value
             marks = "" if lin_ok[q] and mj_ok[q] else " DIFFERS"
         rows.append(f"{_ROW_LABELS[q]:18s}{p.text if p else '-':>8s}{_fmt(lin, q):>10s}"
-                    f"{_fmt(mj, q):>10s}{agreement(c.peak_relative_difference[q]):>10s}"
+                    f"{_fmt(mj, q):>10s}{_agreement(c.peak_relative_difference[q]):>10s}"
                     f"{relative(lin_vs_p):>12s}{relative(mj_vs_p):>11s}"
                     f"{c.max_abs_difference[q]:>12.2e}{marks}")
     return rows
@@ -337,7 +337,7 @@ def random_table(result: RandomResult) -> str:
                 lines.append(f"{c.name:{w}s}{model:7s}{m['sprung_accel_m_per_s2']:10.5f}"
                              f"{m['suspension_deflection_m']:10.6f}{m['tyre_deflection_m']:10.6f}"
                              f"{m['tyre_load_ratio']:11.5f}{ratio:>12s}"
-                             f"{'' if diff is None else agreement(diff):>10s}{a_w}".rstrip())
+                             f"{'' if diff is None else _agreement(diff):>10s}{a_w}".rstrip())
                 counts = {e: case.roads_with(e) for e in ("lift_off", "bump_stop", "saturation")}
                 if s.effects.any or any(counts.values()):
                     where = "" if model == "mujoco" else " (where the linear physics stops holding)"

@@ -230,7 +230,7 @@ def _compare_verdicts(result) -> list[Verdict]:
     return out
 
 
-def merged(found: Iterable[Verdict]) -> list[Verdict]:
+def _merged(found: Iterable[Verdict]) -> list[Verdict]:
     """One verdict per controller of several runs (in first-seen order): the worst of each
     limit and agreement, unstable if any run is, stable if every run is, the first
     divergence."""
@@ -260,7 +260,7 @@ def _report_verdicts(result) -> list[Verdict]:
     """`validate report` (ReportResult): every bump and the random roads of each controller
     merged, and the LMI certificate of its gains where the report computed one."""
     found = [v for b in result.bumps.values() for v in _bump_verdicts(b)]
-    out = merged([*found, *_random_verdicts(result.random)])
+    out = _merged([*found, *_random_verdicts(result.random)])
     gains = {c.name: c.spec_name for c in result.config.chosen}
     for i, v in enumerate(out):
         cert = result.certificates.get(gains.get(v.controller, v.controller))
