@@ -165,7 +165,7 @@ class Outcome:
 
 
 # The key of the RMS sprung acceleration beside the peaks in `relative_to_references`.
-RMS_KEY = "rms_sprung_accel_m_per_s2"
+_RMS_KEY = "rms_sprung_accel_m_per_s2"
 
 
 @dataclass(frozen=True)
@@ -202,13 +202,13 @@ class BumpResult:
             if mine is None or theirs is None:
                 continue
             if mine.comparison is None or theirs.comparison is None:
-                out.append((ref.label, {q: None for q in (*QUANTITIES, RMS_KEY)}))
+                out.append((ref.label, {q: None for q in (*QUANTITIES, _RMS_KEY)}))
                 continue
             a, b = getattr(mine.comparison, model), getattr(theirs.comparison, model)
             change = {q: a.peaks[q] / b.peaks[q] - 1.0 if b.peaks[q] else None
                       for q in QUANTITIES}
             ra, rb = a.rms["sprung_accel_m_per_s2"], b.rms["sprung_accel_m_per_s2"]
-            change[RMS_KEY] = ra / rb - 1.0 if rb else None
+            change[_RMS_KEY] = ra / rb - 1.0 if rb else None
             out.append((ref.label, change))
         return tuple(out)
 
@@ -258,7 +258,7 @@ class BumpResult:
     to_pandas = to_dataframe  # python-control's name for it (TimeResponseData.to_pandas)
 
 
-def mass_reference_scenarios(scenario: BumpScenario) -> tuple[tuple[str, BumpScenario], ...]:
+def _mass_reference_scenarios(scenario: BumpScenario) -> tuple[tuple[str, BumpScenario], ...]:
     """(label, scenario) of the references of a run with an estimator (MassReference): the
     same bump with the mass known (`known_mass_references`)."""
     return known_mass_references(scenario, mass_kg=scenario.car.sprung_mass_kg,
@@ -270,11 +270,11 @@ def run_bump(scenario: BumpScenario, *, progress: Callable[[str], None] | None =
     """Every controller of the scenario on both models over the sampled bump: rollouts,
     comparison with each other and with the paper, events. A diverged rollout is an
     Outcome with `diverged` set, never numbers. With `mass_references` and an estimator, the
-    references of `mass_reference_scenarios` run too (BumpResult.mass_references)."""
+    references of `_mass_reference_scenarios` run too (BumpResult.mass_references)."""
     outcomes = _outcomes(scenario, progress)
     references = []
     if mass_references:
-        for label, reference in mass_reference_scenarios(scenario):
+        for label, reference in _mass_reference_scenarios(scenario):
             say = None if progress is None else (lambda m, label=label: progress(f"{label}: {m}"))
             references.append(MassReference(label, BumpResult(reference,
                                                               _outcomes(reference, say))))
@@ -389,13 +389,6 @@ def _frozen_time(controller: Controller, car: QuarterCar, scenario, records
         return frozen_time_checks(controller, car, records)
     return frozen_time_checks_at(controller, car, scheduling_mass_kg=scenario.scheduling_mass_kg,
                                  records=records)
-
-
-def applied_delays_s(outcome: Outcome, model: str) -> np.ndarray | None:
-    """The applied delay at every step [s] of one outcome on one model ("linear" | "mujoco"),
-    nan before the first command; None for the paper's loop (it is delay_s throughout)."""
-    report = outcome.loop_linear if model == "linear" else outcome.loop_mujoco
-    return None if report is None else report.record.applied_delay_s
 
 
 def bump_scenario(vehicle, controllers: Sequence[Controller], *, mass_kg: float | None,

@@ -13,10 +13,10 @@ Steady state, honestly:
   - the road is z_r(t) = W/omega (1 - cos omega t): zero height and velocity at t = 0, a car
     at rest on it; the loop starts from rest (zero history);
   - the transient decays as exp(sigma t), sigma the spectral abscissa of the delayed loop at
-    the delay (designer.exact.spectral_abscissa): the first ln(1/SETTLE_FRACTION)/|sigma|
+    the delay (designer.exact.spectral_abscissa): the first ln(1/_SETTLE_FRACTION)/|sigma|
     seconds, rounded up to whole periods, are discarded (transients below 1e-7 of their start);
   - the gain is the ratio of the output's and the input's Fourier coefficients at f over the
-    next whole periods (at least MEASURE_S of them): a period must be whole steps, so each
+    next whole periods (at least _MEASURE_S of them): a period must be whole steps, so each
     frequency asked for is moved to the nearest f = 1/(N dt) (the frequencies reported are
     those run; at 30 Hz and dt = 1e-4 s, 30.03 Hz);
   - the simulated loop is sampled-data (x_k read, u held over a step), which departs from the
@@ -57,7 +57,7 @@ from validate.sim.controllers import ControlLaw, Controller
 from validate.sim.roads import SampledRoad
 from validate.sim.timegrid import delay_steps
 
-MODELS = ("mujoco", "linear")
+_MODELS = ("mujoco", "linear")
 OUTPUTS = ("sprung_accel_m_per_s2", "suspension_deflection_m", "tyre_deflection_m")
 OUTPUT_UNITS = {"sprung_accel_m_per_s2": "(m/s^2)/(m/s)", "suspension_deflection_m": "m/(m/s)",
                 "tyre_deflection_m": "m/(m/s)"}
@@ -69,17 +69,17 @@ DEFAULT_AMPLITUDE_M_PER_S = 0.01
 # Amplitudes accepted [m/s]: below 1e-6 the measured gain is round-off of the states' scale
 # (and a figure's log axis overflows); above 1 m/s (0.3 m of road at 0.5 Hz) the suspension
 # leaves every linear regime.
-AMPLITUDE_RANGE_M_PER_S = (1e-6, 1.0)
+_AMPLITUDE_RANGE_M_PER_S = (1e-6, 1.0)
 # Frequencies per sweep: a cap on the work one command line can ask for (each is 4 rollouts
 # per controller of seconds of simulated time at 0.1 ms).
 MAX_FREQUENCIES = 200
 DEFAULT_TIMESTEP_S = 1e-4
 # Discarded transient: until exp(sigma t) is below this fraction.
-SETTLE_FRACTION = 1e-7
+_SETTLE_FRACTION = 1e-7
 # The steady-state window: whole periods, at least this long [s] (at least one period).
-MEASURE_S = 1.0
+_MEASURE_S = 1.0
 # The exact curve of the figure: this many log-spaced frequencies.
-DENSE_POINTS = 200
+_DENSE_POINTS = 200
 
 
 def default_frequencies_hz(n: int = DEFAULT_N_FREQUENCIES) -> tuple[float, ...]:
@@ -88,9 +88,9 @@ def default_frequencies_hz(n: int = DEFAULT_N_FREQUENCIES) -> tuple[float, ...]:
 
 
 def check_amplitude(name: str, amplitude_m_per_s: float) -> float:
-    """The road-velocity amplitude [m/s] within AMPLITUDE_RANGE_M_PER_S (ScenarioError naming
+    """The road-velocity amplitude [m/s] within _AMPLITUDE_RANGE_M_PER_S (ScenarioError naming
     `name` otherwise)."""
-    lo, hi = AMPLITUDE_RANGE_M_PER_S
+    lo, hi = _AMPLITUDE_RANGE_M_PER_S
     if not (math.isfinite(amplitude_m_per_s) and lo <= amplitude_m_per_s <= hi):
         raise ScenarioError(f"{name} must be in [{lo:g}, {hi:g}] m/s, got {amplitude_m_per_s!r}")
     return amplitude_m_per_s
@@ -136,24 +136,24 @@ def _check_sweep(sweep) -> None:
                                 f"{dt:g} s") from None
     for c in sweep.controllers:
         settle = sweep.settle_s(c)
-        budget.check_steps(f"the FRF of {c.name}", settle + 2 * max(MEASURE_S, 1 / min(freqs)),
+        budget.check_steps(f"the FRF of {c.name}", settle + 2 * max(_MEASURE_S, 1 / min(freqs)),
                            sweep.timestep_s / 2)
 
 
-def settle_from_abscissa(sigma: float, what: str, delay_s: float) -> float:
-    """ln(1/SETTLE_FRACTION)/|sigma| [s] for a loop of spectral abscissa sigma [1/s];
+def _settle_from_abscissa(sigma: float, what: str, delay_s: float) -> float:
+    """ln(1/_SETTLE_FRACTION)/|sigma| [s] for a loop of spectral abscissa sigma [1/s];
     ScenarioError naming `what` if the loop is not stable (no steady state)."""
     if not sigma < 0:
         raise ScenarioError(f"{what} is not stable at the delay {1e3 * delay_s:g} ms (spectral "
                             f"abscissa {sigma:.3g} 1/s): no steady state")
-    return math.log(1.0 / SETTLE_FRACTION) / -sigma
+    return math.log(1.0 / _SETTLE_FRACTION) / -sigma
 
 
 def _windows(period: int, dt: float, settle_s: float) -> tuple[int, int]:
     """(first step, steps) of the steady-state window of a period of `period` steps of dt:
-    after settle_s rounded up to whole periods, whole periods of at least MEASURE_S."""
+    after settle_s rounded up to whole periods, whole periods of at least _MEASURE_S."""
     return (math.ceil(settle_s / (period * dt)) * period,
-            max(1, math.ceil(MEASURE_S / (period * dt))) * period)
+            max(1, math.ceil(_MEASURE_S / (period * dt))) * period)
 
 
 def _gain(series: np.ndarray, fourier: np.ndarray, window: slice, w: complex) -> float:
@@ -161,7 +161,7 @@ def _gain(series: np.ndarray, fourier: np.ndarray, window: slice, w: complex) ->
     return abs(np.sum(series[window] * fourier) / w)
 
 
-def period_steps(frequency_hz: float, timestep_s: float) -> int:
+def _period_steps(frequency_hz: float, timestep_s: float) -> int:
     """The whole number of steps of one period nearest 1/(f dt) (at least 4)."""
     return max(4, int(round(1.0 / (frequency_hz * timestep_s))))
 
@@ -200,20 +200,20 @@ class FrfSweep:
         if loop is None:
             raise ScenarioError(f"controller {controller.name!r} has no continuous-time loop: "
                                 f"its settling time cannot be bounded")
-        return settle_from_abscissa(spectral_abscissa(loop.A, loop.A_d, self.delay_s),
-                                    f"{controller.name} at {self.sprung_mass_kg:g} kg",
-                                    self.delay_s)
+        return _settle_from_abscissa(spectral_abscissa(loop.A, loop.A_d, self.delay_s),
+                                     f"{controller.name} at {self.sprung_mass_kg:g} kg",
+                                     self.delay_s)
 
     def to_json_dict(self) -> dict:
         return {"controllers": [c.name for c in self.controllers],
                 "sprung_mass_kg": self.sprung_mass_kg, "delay_s": self.delay_s,
                 "frequencies_asked_hz": list(self.frequencies_hz),
                 "amplitude_m_per_s": self.amplitude_m_per_s, "timestep_s": self.timestep_s,
-                "settle_fraction": SETTLE_FRACTION, "measure_s": MEASURE_S,
+                "settle_fraction": _SETTLE_FRACTION, "measure_s": _MEASURE_S,
                 "outputs": {o: OUTPUT_UNITS[o] for o in OUTPUTS}}
 
 
-def exact_gains(loop, delay_s: float, frequencies_hz: Sequence[float]) -> dict[str, np.ndarray]:
+def _exact_gains(loop, delay_s: float, frequencies_hz: Sequence[float]) -> dict[str, np.ndarray]:
     """|G(j omega)| of the delayed loop from w to each output of OUTPUTS (designer.exact)."""
     from designer.exact import frequency_response_matrix
 
@@ -251,9 +251,9 @@ def _sine_roads(frequencies_hz: Sequence[float], amplitude: float, timestep_s: f
     return roads
 
 
-def measure(controller: Controller, car: QuarterCar, *, sprung_mass_kg: float, delay_s: float,
-            frequencies_hz: Sequence[float], amplitude_m_per_s: float, timestep_s: float,
-            settle_s: float) -> tuple[tuple[float, ...], dict[str, Measured]]:
+def _measure(controller: Controller, car: QuarterCar, *, sprung_mass_kg: float, delay_s: float,
+             frequencies_hz: Sequence[float], amplitude_m_per_s: float, timestep_s: float,
+             settle_s: float) -> tuple[tuple[float, ...], dict[str, Measured]]:
     """(the frequencies run [Hz], {model: Measured}): each frequency moved to whole steps per
     period at timestep_s, run at timestep_s and timestep_s / 2 on both models, every frequency
     of one step in one batch."""
@@ -261,7 +261,7 @@ def measure(controller: Controller, car: QuarterCar, *, sprung_mass_kg: float, d
     from validate.sim.batch import rollout_linear_batch, rollout_mujoco_batch
 
     car = car.with_sprung_mass(sprung_mass_kg)
-    periods = [period_steps(f, timestep_s) for f in frequencies_hz]
+    periods = [_period_steps(f, timestep_s) for f in frequencies_hz]
     run_hz = tuple(1.0 / (p * timestep_s) for p in periods)
     raw: dict[float, dict[str, dict[str, np.ndarray]]] = {}
     for scale in (1, 2):
@@ -293,7 +293,7 @@ def measure(controller: Controller, car: QuarterCar, *, sprung_mass_kg: float, d
                     out[o][i] = _gain(series[o], e, window, w)
             raw[scale][model] = out
     measured = {m: Measured(raw[1][m], {o: 2 * raw[2][m][o] - raw[1][m][o] for o in OUTPUTS})
-                for m in MODELS}
+                for m in _MODELS}
     return run_hz, measured
 
 
@@ -301,7 +301,7 @@ def measure(controller: Controller, car: QuarterCar, *, sprung_mass_kg: float, d
 class ControllerFrf:
     """One controller: the frequencies run [Hz], the settle time [s], the measured gains per
     model and the exact ones (None without a continuous-time loop), and the exact curve on
-    DENSE_POINTS log-spaced frequencies (dense_hz) for the figure."""
+    _DENSE_POINTS log-spaced frequencies (dense_hz) for the figure."""
 
     controller: str
     frequencies_hz: tuple[float, ...]
@@ -329,7 +329,7 @@ class ControllerFrf:
                                                          for o, v in self.exact.items()}}
         out["worst_relative_difference"] = {
             m: {"gain": self.worst_relative_difference(m),
-                "raw_at_timestep": self.worst_relative_difference(m, raw=True)} for m in MODELS}
+                "raw_at_timestep": self.worst_relative_difference(m, raw=True)} for m in _MODELS}
         return out
 
 
@@ -367,7 +367,7 @@ class FrfResult:
                 "hinf_replays": [r.to_json_dict() for r in self.replays]}
 
 
-def hinf_replay(sweep: FrfSweep, controller: Controller) -> HinfReplay | None:
+def _hinf_replay(sweep: FrfSweep, controller: Controller) -> HinfReplay | None:
     """The sine at the exact H-inf peak of w -> z1, replayed on both models; None without a
     continuous-time loop."""
     from designer.exact import hinf_norm
@@ -380,11 +380,11 @@ def hinf_replay(sweep: FrfSweep, controller: Controller) -> HinfReplay | None:
     if not (math.isfinite(h.norm) and math.isfinite(h.peak_rad_per_s)):
         return None  # unstable, or the peak is at omega -> inf: no sine to replay
     peak_hz = h.peak_rad_per_s / (2 * np.pi)
-    run_hz, measured = measure(controller, sweep.car, sprung_mass_kg=sweep.sprung_mass_kg,
-                               delay_s=sweep.delay_s, frequencies_hz=(peak_hz,),
-                               amplitude_m_per_s=sweep.amplitude_m_per_s,
-                               timestep_s=sweep.timestep_s, settle_s=sweep.settle_s(controller))
-    exact = exact_gains(loop, sweep.delay_s, run_hz)["sprung_accel_m_per_s2"][0]
+    run_hz, measured = _measure(controller, sweep.car, sprung_mass_kg=sweep.sprung_mass_kg,
+                                delay_s=sweep.delay_s, frequencies_hz=(peak_hz,),
+                                amplitude_m_per_s=sweep.amplitude_m_per_s,
+                                timestep_s=sweep.timestep_s, settle_s=sweep.settle_s(controller))
+    exact = _exact_gains(loop, sweep.delay_s, run_hz)["sprung_accel_m_per_s2"][0]
     return HinfReplay(controller.name, float(h.norm), float(peak_hz), run_hz[0], float(exact),
                       {m: float(x.gain["sprung_accel_m_per_s2"][0]) for m, x in measured.items()})
 
@@ -394,17 +394,17 @@ def run_frf(sweep: FrfSweep, *, replay: bool = True) -> FrfResult:
     out, replays = [], []
     for c in sweep.controllers:
         settle = sweep.settle_s(c)
-        run_hz, measured = measure(c, sweep.car, sprung_mass_kg=sweep.sprung_mass_kg,
-                                   delay_s=sweep.delay_s, frequencies_hz=sweep.frequencies_hz,
-                                   amplitude_m_per_s=sweep.amplitude_m_per_s,
-                                   timestep_s=sweep.timestep_s, settle_s=settle)
+        run_hz, measured = _measure(c, sweep.car, sprung_mass_kg=sweep.sprung_mass_kg,
+                                    delay_s=sweep.delay_s, frequencies_hz=sweep.frequencies_hz,
+                                    amplitude_m_per_s=sweep.amplitude_m_per_s,
+                                    timestep_s=sweep.timestep_s, settle_s=settle)
         loop = sweep.loop(c)
-        exact = None if loop is None else exact_gains(loop, sweep.delay_s, run_hz)
-        dense = tuple(float(f) for f in np.geomspace(min(run_hz), max(run_hz), DENSE_POINTS))
+        exact = None if loop is None else _exact_gains(loop, sweep.delay_s, run_hz)
+        dense = tuple(float(f) for f in np.geomspace(min(run_hz), max(run_hz), _DENSE_POINTS))
         out.append(ControllerFrf(c.name, run_hz, settle, measured, exact, dense,
-                                 None if loop is None else exact_gains(loop, sweep.delay_s, dense)))
+                                 None if loop is None else _exact_gains(loop, sweep.delay_s, dense)))
         if replay:
-            r = hinf_replay(sweep, c)
+            r = _hinf_replay(sweep, c)
             if r is not None:
                 replays.append(r)
     return FrfResult(sweep, tuple(out), tuple(replays))
@@ -415,7 +415,7 @@ def run_frf(sweep: FrfSweep, *, replay: bool = True) -> FrfResult:
 # Four-post patterns: each wheel's sign of the one road velocity, by the wheel's axle and side
 # (a half car's wheels are on the left). Roll and warp need a full car.
 POSTS = ("heave", "pitch", "roll", "warp")
-FULL_CAR_POSTS = ("roll", "warp")
+_FULL_CAR_POSTS = ("roll", "warp")
 
 
 def post_weights(corners: Sequence[str], post: str) -> np.ndarray:
@@ -426,7 +426,7 @@ def post_weights(corners: Sequence[str], post: str) -> np.ndarray:
 
     if post not in POSTS:
         raise ScenarioError(f"post must be one of {', '.join(POSTS)}, got {post!r}")
-    if post in FULL_CAR_POSTS and len(corners) != 4:
+    if post in _FULL_CAR_POSTS and len(corners) != 4:
         raise ScenarioError(f"post {post!r} needs a full car (left and right wheels), the car has "
                             f"{', '.join(corners)}")
     front = np.array([1.0 if c.startswith("front") else -1.0 for c in corners])
@@ -493,9 +493,9 @@ class WholeCarFrfSweep:
         from designer.whole_car_exact import homogeneous
 
         A, A_d = homogeneous(self.vertex(controller))
-        return settle_from_abscissa(spectral_abscissa(A, A_d, self.delay_s),
-                                    f"{controller.name} on {self.car.name} "
-                                    f"({self.load_case.name})", self.delay_s)
+        return _settle_from_abscissa(spectral_abscissa(A, A_d, self.delay_s),
+                                     f"{controller.name} on {self.car.name} "
+                                     f"({self.load_case.name})", self.delay_s)
 
     def to_json_dict(self) -> dict:
         return {"controllers": [c.name for c in self.controllers], "vehicle": self.car.name,
@@ -504,7 +504,7 @@ class WholeCarFrfSweep:
                 "schedule": [s.to_json_dict() for s in self.schedule],
                 "delay_s": self.delay_s, "frequencies_asked_hz": list(self.frequencies_hz),
                 "amplitude_m_per_s": self.amplitude_m_per_s, "timestep_s": self.timestep_s,
-                "settle_fraction": SETTLE_FRACTION, "measure_s": MEASURE_S,
+                "settle_fraction": _SETTLE_FRACTION, "measure_s": _MEASURE_S,
                 "outputs": {o: OUTPUT_UNITS[o] for o in OUTPUTS}}
 
 
@@ -521,14 +521,14 @@ def whole_car_exact_gains(vertex, weights: np.ndarray, delay_s: float,
 
 def quarter_car_exact_gains(loops: Sequence, delay_s: float,
                             frequencies_hz: Sequence[float]) -> dict[str, np.ndarray]:
-    """|G(j omega)| (n_c, k) of each corner's quarter car loop (`exact_gains`): its own wheel
+    """|G(j omega)| (n_c, k) of each corner's quarter car loop (`_exact_gains`): its own wheel
     driven by the road velocity (a post's sign does not change a gain)."""
-    per = [exact_gains(loop, delay_s, frequencies_hz) for loop in loops]
+    per = [_exact_gains(loop, delay_s, frequencies_hz) for loop in loops]
     return {o: np.array([g[o] for g in per]) for o in OUTPUTS}
 
 
-def measure_whole_car(sweep: WholeCarFrfSweep, controller: Controller, settle_s: float
-                      ) -> tuple[tuple[float, ...], dict[str, Measured]]:
+def _measure_whole_car(sweep: WholeCarFrfSweep, controller: Controller, settle_s: float
+                       ) -> tuple[tuple[float, ...], dict[str, Measured]]:
     """(the frequencies run [Hz], {model: Measured} of (n_c, k) gains): each frequency moved
     to whole steps per period, one rollout per frequency, model and step (dt, dt/2)."""
     from mjcf.whole_car import build_model
@@ -538,7 +538,7 @@ def measure_whole_car(sweep: WholeCarFrfSweep, controller: Controller, settle_s:
 
     car, load_case, weights, schedule = sweep.car, sweep.load_case, sweep.weights, sweep.schedule
     n_c = len(sweep.corners)
-    periods = [period_steps(f, sweep.timestep_s) for f in sweep.frequencies_hz]
+    periods = [_period_steps(f, sweep.timestep_s) for f in sweep.frequencies_hz]
     run_hz = tuple(1.0 / (p * sweep.timestep_s) for p in periods)
     twin = linear_model(car.loaded(load_case))
     raw: dict[int, dict[str, dict[str, np.ndarray]]] = {}
@@ -547,7 +547,7 @@ def measure_whole_car(sweep: WholeCarFrfSweep, controller: Controller, settle_s:
         d = delay_steps(sweep.delay_s, dt)
         models = {"linear": twin, "mujoco": build_model(car, load_case, timestep_s=dt)}
         law = corner_law(controller, schedule, timestep_s=dt)  # each rollout resets it
-        raw[scale] = {m: {o: np.empty((n_c, len(run_hz))) for o in OUTPUTS} for m in MODELS}
+        raw[scale] = {m: {o: np.empty((n_c, len(run_hz))) for o in OUTPUTS} for m in _MODELS}
         for i, (f, p) in enumerate(zip(run_hz, periods, strict=True)):
             start, steps = _windows(p * scale, dt, settle_s)
             (road,) = _sine_roads((f,), sweep.amplitude_m_per_s, dt, [start], [steps])
@@ -559,7 +559,7 @@ def measure_whole_car(sweep: WholeCarFrfSweep, controller: Controller, settle_s:
             window = slice(start, start + steps)
             e = np.exp(-2j * np.pi * f * road.time_s[window])
             w = np.sum(road.velocity_m_per_s[window] * e)
-            for m in MODELS:
+            for m in _MODELS:
                 rollout = rollout_linear if m == "linear" else rollout_mujoco
                 try:
                     t = rollout(models[m], law, posts, delay_steps=d, controller=controller.name)
@@ -573,7 +573,7 @@ def measure_whole_car(sweep: WholeCarFrfSweep, controller: Controller, settle_s:
                     for c in range(n_c):
                         raw[scale][m][o][c, i] = _gain(series[o][:, c], e, window, w)
     measured = {m: Measured(raw[1][m], {o: 2 * raw[2][m][o] - raw[1][m][o] for o in OUTPUTS})
-                for m in MODELS}
+                for m in _MODELS}
     return run_hz, measured
 
 
@@ -610,9 +610,9 @@ def run_whole_car_frf(sweep: WholeCarFrfSweep) -> FrfResult:
     out = []
     for c in sweep.controllers:
         settle = sweep.settle_s(c)
-        run_hz, measured = measure_whole_car(sweep, c, settle)
+        run_hz, measured = _measure_whole_car(sweep, c, settle)
         vertex, quarters = sweep.vertex(c), sweep.quarter_loops(c)
-        dense = tuple(float(f) for f in np.geomspace(min(run_hz), max(run_hz), DENSE_POINTS))
+        dense = tuple(float(f) for f in np.geomspace(min(run_hz), max(run_hz), _DENSE_POINTS))
         out.append(WholeCarControllerFrf(
             c.name, run_hz, settle, measured,
             whole_car_exact_gains(vertex, sweep.weights, sweep.delay_s, run_hz), dense,

@@ -9,7 +9,7 @@ load events) reports beside the usual comparison, for the presentation to print.
   gains scheduled on a mass the run visited, K(alpha(m_hat)), on the true plant, frozen in
   time: its delay margin (designer.exact.delay_margin_s) against the largest delay the run
   applied, and its spectral abscissa at that delay. One check per distinct pair (true mass,
-  scheduling mass rounded to FROZEN_TIME_MASS_STEP_KG) on either model. Frozen-time stability
+  scheduling mass rounded to _FROZEN_TIME_MASS_STEP_KG) on either model. Frozen-time stability
   is necessary, not sufficient: a time-varying delay or gain can destabilise a loop that is
   stable at every frozen instant.
 - `TimeVaryingCertificate` (one static-gains controller at one constant mass, scheduled on
@@ -54,11 +54,11 @@ ESTIMATE_BAND_FRACTION = 0.02
 # Distinct masses for the frozen-time checks: the estimate (and, under a ramp, the true mass)
 # rounded to this step [kg]. Across 256-384 kg the published gains' delay margin moves by
 # ~0.3 ms per kg, so a 1 kg step resolves it to well under a millisecond.
-FROZEN_TIME_MASS_STEP_KG = 1.0
+_FROZEN_TIME_MASS_STEP_KG = 1.0
 # At most this many checks per controller (each ~2 ms: a delay margin and a spectral
 # abscissa, so about half a second): beyond it the rounding step doubles until the pairs
 # fit. A count, a power of two, not a mass.
-FROZEN_TIME_MAX_CHECKS = 2**8
+_FROZEN_TIME_MAX_CHECKS = 2**8
 
 
 @dataclass(frozen=True)
@@ -170,7 +170,7 @@ class LoopReport:
         return out
 
 
-def static_load_n(car: QuarterCar, sprung_mass_kg: np.ndarray) -> np.ndarray:
+def _static_load_n(car: QuarterCar, sprung_mass_kg: np.ndarray) -> np.ndarray:
     """Eq. (8)'s static tyre load 9.8 (m_s + m_u) [N] at each sprung mass (any shape)."""
     return GRAVITY_M_PER_S2 * (np.asarray(sprung_mass_kg) + car.unsprung_mass_kg)
 
@@ -178,7 +178,7 @@ def static_load_n(car: QuarterCar, sprung_mass_kg: np.ndarray) -> np.ndarray:
 def loop_report(trajectory: Trajectory, record: LoopRecord, car: QuarterCar) -> LoopReport:
     """The LoopReport of one trajectory of the extended loop of `car` (z_max, k_t, m_u)."""
     x1, x2 = trajectory.suspension_deflection_m, trajectory.tyre_deflection_m
-    load = static_load_n(car, record.sprung_mass_kg)
+    load = _static_load_n(car, record.sprung_mass_kg)
     return LoopReport(
         record=record, estimation=estimation_summary(record, trajectory.time_s),
         suspension_limit_ratio=float(np.max(np.abs(x1))) / car.max_suspension_deflection_m,
@@ -186,7 +186,7 @@ def loop_report(trajectory: Trajectory, record: LoopRecord, car: QuarterCar) -> 
         max_applied_delay_s=record.max_applied_delay_s)
 
 
-def applied_command_n(trajectory: Trajectory, record: LoopRecord) -> np.ndarray:
+def _applied_command_n(trajectory: Trajectory, record: LoopRecord) -> np.ndarray:
     """The command the buffer served at each step [N] (0 before the first arrives)."""
     index = record.applied_index
     return np.where(index >= 0, trajectory.commanded_force_n[np.maximum(index, 0)], 0.0)
@@ -197,18 +197,18 @@ def loop_events(trajectory: Trajectory, record: LoopRecord, car: QuarterCar, *,
     """validate.analysis.events.find_events for the extended loop: saturation on the command
     the buffer applied, lift-off against the static compression of the current mass."""
     t = trajectory.time_s
-    lift = trajectory.tyre_deflection_m > static_load_n(car, record.sprung_mass_kg) \
+    lift = trajectory.tyre_deflection_m > _static_load_n(car, record.sprung_mass_kg) \
         / car.tyre_stiffness_n_per_m
     stop = np.abs(trajectory.suspension_deflection_m) >= car.max_suspension_deflection_m
     saturated = np.zeros(t.size, dtype=bool)
     if actuator_force_limit_n is not None:
-        saturated = np.abs(applied_command_n(trajectory, record)) > actuator_force_limit_n
+        saturated = np.abs(_applied_command_n(trajectory, record)) > actuator_force_limit_n
     return Events(intervals(lift, t), intervals(stop, t), intervals(saturated, t))
 
 
 # The time-varying certificate's delay class: no bound on the delay's rate (a newer command
 # overtaking an older one makes the age drop at once).
-CERTIFICATE_VARIATION = "fast"
+_CERTIFICATE_VARIATION = "fast"
 
 
 @dataclass(frozen=True)
@@ -246,7 +246,7 @@ class TimeVaryingCertificate:
 
     def to_json_dict(self) -> dict:
         """Every field, `inside` and the line (gamma1 inf as the JSON writer's "inf")."""
-        return {**vars(self), "inside": self.inside, "variation": CERTIFICATE_VARIATION,
+        return {**vars(self), "inside": self.inside, "variation": _CERTIFICATE_VARIATION,
                 "bound_is": "per frozen mass", "text": self.text}
 
 
@@ -260,7 +260,7 @@ def _gains_key(gains, car: QuarterCar, sprung_mass_kg: float) -> tuple:
             float(sprung_mass_kg))
 
 
-def certified_fast_bound_s(gains, car: QuarterCar, sprung_mass_kg: float) -> float:
+def _certified_fast_bound_s(gains, car: QuarterCar, sprung_mass_kg: float) -> float:
     """The largest tau_bar [s] for which designer.varying_delay certifies `gains` at the frozen
     mass [kg] of `car` for a fast-varying delay (no GH2 condition); computed once per gains,
     car and mass (cached: a bisection of ~1 s)."""
@@ -273,13 +273,13 @@ def certified_fast_bound_s(gains, car: QuarterCar, sprung_mass_kg: float) -> flo
         loop = delayed_loop(gains, car.with_sprung_mass(sprung_mass_kg), sprung_mass_kg)
         top = min(delay_margin_s(loop.A, loop.A_d), budget.MAX_DELAY_S)
         _BOUNDS[key] = 0.0 if top <= 0 else largest_certified_delay_s(
-            gains, variation=CERTIFICATE_VARIATION, car=car, sprung_mass_kg=sprung_mass_kg,
+            gains, variation=_CERTIFICATE_VARIATION, car=car, sprung_mass_kg=sprung_mass_kg,
             upper_s=top)
     return _BOUNDS[key]
 
 
-def certified_fast_gamma1(gains, car: QuarterCar, sprung_mass_kg: float, delay_bound_s: float
-                          ) -> float:
+def _certified_fast_gamma1(gains, car: QuarterCar, sprung_mass_kg: float, delay_bound_s: float
+                           ) -> float:
     """gamma1 certified at the frozen mass for tau(t) in [0, delay_bound_s] with no rate bound
     (inf if the LMIs fail there); cached per gains, car, mass and bound."""
     from designer.varying_delay import frozen_mass_problem
@@ -290,7 +290,7 @@ def certified_fast_gamma1(gains, car: QuarterCar, sprung_mass_kg: float, delay_b
         if base not in _PROBLEMS:  # compiled once per gains, car and mass
             _PROBLEMS[base] = frozen_mass_problem(gains, sprung_mass_kg, car=car, gamma2=None,
                                                   delay_bound_s=delay_bound_s,
-                                                  variation=CERTIFICATE_VARIATION)
+                                                  variation=_CERTIFICATE_VARIATION)
         problem, K = _PROBLEMS[base]
         problem.set_delay_bound(delay_bound_s)
         _GAMMAS[key] = problem.evaluate(K).gamma1
@@ -310,8 +310,8 @@ def time_varying_certificate(controller: Controller, car: QuarterCar, sprung_mas
     gains = controller.gains
     if gains is None:
         return None
-    bound = certified_fast_bound_s(gains, car, sprung_mass_kg)
-    gamma1 = (certified_fast_gamma1(gains, car, sprung_mass_kg, age_s) if age_s <= bound
+    bound = _certified_fast_bound_s(gains, car, sprung_mass_kg)
+    gamma1 = (_certified_fast_gamma1(gains, car, sprung_mass_kg, age_s) if age_s <= bound
               else math.inf)
     return TimeVaryingCertificate(controller.name, float(sprung_mass_kg), float(age_s),
                                   float(bound), float(gamma1))
@@ -370,7 +370,7 @@ def _visited_pairs(records: Sequence[LoopRecord], scheduling_mass_kg: float | No
 def frozen_time_checks(controller: Controller, car: QuarterCar, records: Sequence[LoopRecord], *,
                        scheduling_mass_kg: float | None = None) -> tuple[FrozenTimeCheck, ...]:
     """One FrozenTimeCheck per distinct (true mass, scheduling mass) the records visit (rounded
-    to FROZEN_TIME_MASS_STEP_KG, doubled until at most FROZEN_TIME_MAX_CHECKS remain; the
+    to _FROZEN_TIME_MASS_STEP_KG, doubled until at most _FROZEN_TIME_MAX_CHECKS remain; the
     extremes of the scheduling mass are checked exactly), at the largest delay applied;
     records without an estimate were scheduled on `scheduling_mass_kg`. () for a controller
     without a continuous-time loop (discrete or Python)."""
@@ -378,9 +378,9 @@ def frozen_time_checks(controller: Controller, car: QuarterCar, records: Sequenc
     if delayed_loop(spec, car, car.sprung_mass_kg) is None or not records:
         return ()
     max_delay = max(r.max_applied_delay_s for r in records)
-    step = FROZEN_TIME_MASS_STEP_KG
+    step = _FROZEN_TIME_MASS_STEP_KG
     pairs = _visited_pairs(records, scheduling_mass_kg, step)
-    while len(pairs) > FROZEN_TIME_MAX_CHECKS:
+    while len(pairs) > _FROZEN_TIME_MAX_CHECKS:
         step *= 2.0
         pairs = _visited_pairs(records, scheduling_mass_kg, step)
     checks = tuple(_check(spec, car, m, s, max_delay) for m, s in sorted(pairs))

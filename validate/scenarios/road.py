@@ -74,9 +74,6 @@ from validate.sim.timegrid import delay_steps, floor_to_grid_s, is_whole_steps
 from validate.sim.trajectory import Trajectory
 from validate.sim.two_track import MeasuredTwoTrack
 
-MODELS = ("linear", "mujoco")
-
-
 # -- the road's own numbers: IRI and ISO 8608 class -----------------------------------------
 
 
@@ -374,7 +371,7 @@ def road_scenario(vehicle, controllers: Sequence[Controller], path: Any, *,
                         vehicle_name=vehicle.name, roughness=road_roughness(profile, [offset]))
 
 
-def wheel_offsets_m(car: WholeCar, track_offset_m: float) -> tuple[float, float]:
+def _wheel_offsets_m(car: WholeCar, track_offset_m: float) -> tuple[float, float]:
     """(left, right) lateral offsets [m] of a whole car's wheels: +/- front track / 2 about
     `track_offset_m` for a full car, both at it for a half car (one track)."""
     half = car.front_track_m / 2.0 if car.is_full else 0.0
@@ -394,7 +391,7 @@ def _whole_car_scenario(car: WholeCar, controllers: Sequence[Controller], path: 
     profile, speed, offset, lead, resample = _common(
         names, path=path, speed_m_per_s=speed_m_per_s, track_offset_m=track_offset_m,
         lead_in_s=lead_in_s, resample=resample, fill_nan=fill_nan, timestep_s=timestep_s)
-    left_y, right_y = wheel_offsets_m(car, offset)
+    left_y, right_y = _wheel_offsets_m(car, offset)
     x = profile.distance_m - profile.distance_m[0]
     name = Path(profile.source).name
     road = MeasuredTwoTrack(MeasuredRoad(x, _track(profile, left_y), speed, name=name),

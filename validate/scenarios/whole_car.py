@@ -74,7 +74,7 @@ from validate.sim.whole_car import rollout_linear as rollout_whole_linear
 from validate.sim.whole_car import rollout_mujoco as rollout_whole_mujoco
 
 MODELS = ("linear", "mujoco")
-DEFAULT_RANDOM_SPEED_M_PER_S = kmh_to_m_per_s(72.0)
+_DEFAULT_RANDOM_SPEED_M_PER_S = kmh_to_m_per_s(72.0)
 # The batched quarter cars of the random-road comparison run on one thread: measured on the
 # 2-core machine with other processes busy, 16 simulations cost 7.6 us per simulation-step on
 # one thread against 17.6 us on two (threads wait for each other every step).
@@ -105,7 +105,7 @@ class BodyMetrics:
                 else self.seat_comfort.to_json_dict()}
 
 
-def body_metrics(trajectory: WholeCarTrajectory, window: slice = slice(None)) -> BodyMetrics:
+def _body_metrics(trajectory: WholeCarTrajectory, window: slice = slice(None)) -> BodyMetrics:
     """The body's peaks and RMS over `window` of the samples, and the seat's comfort."""
     quantities = trajectory.body_quantities()
     series = {q: v[window] for q, v in quantities.items()}
@@ -449,7 +449,7 @@ def run_whole_car_bump(scenario: WholeCarBumpScenario, *,
             continue
         window = slice(first, None)
         outcomes.append(WholeCarOutcome(controller, lin, mj, tuple(corners),
-                                        body_metrics(lin, window), body_metrics(mj, window), None,
+                                        _body_metrics(lin, window), _body_metrics(mj, window), None,
                                         quarter_trajectories))
     timings = {"whole_car_linear_s": seconds["linear"], "whole_car_mujoco_s": seconds["mujoco"],
                "quarter_cars_linear_s": quarter.seconds["linear"],
@@ -475,7 +475,7 @@ class WholeCarRandomScenario(_ScheduledCorners):
     delay_s: float
     load_case: LoadCase = EMPTY_LOAD_CASE
     road_class: str = "C"
-    speed_m_per_s: float = DEFAULT_RANDOM_SPEED_M_PER_S
+    speed_m_per_s: float = _DEFAULT_RANDOM_SPEED_M_PER_S
     n_roads: int = 1
     seed: int = 0
     timestep_s: float = RANDOM_TIMESTEP_S
@@ -689,7 +689,7 @@ def run_whole_car_random(scenario: WholeCarRandomScenario, *,
                     store[model]["peaks"][i, r] = [peaks[q] for q in QUANTITIES]
                     store[model]["events"][i][r] = find_events(ct, quarter_cars[i], delay_steps=d,
                                                                actuator_force_limit_n=force_limit)
-                bm = body_metrics(traj, window)
+                bm = _body_metrics(traj, window)
                 store[model]["body_rms"][r] = [bm.rms[q] for q in BODY_QUANTITIES]
                 store[model]["body_peaks"][r] = [bm.peaks[q] for q in BODY_QUANTITIES]
                 store[model]["seat_a_w"][r] = bm.seat_comfort.a_w_m_per_s2
@@ -747,9 +747,9 @@ def _random_quarter_cars(s: WholeCarRandomScenario, controller: Controller, sche
 
 # -- the factories of the command line and the API --------------------------------------------
 
-BUMP_SIDES = ("left", "right", "both")
+_BUMP_SIDES = ("left", "right", "both")
 # What a whole car refuses of the quarter car's keywords, and why.
-QUARTER_CAR_ONLY = {
+_QUARTER_CAR_ONLY = {
     "mass_kg": "the load case (load_case) sets every corner's mass",
     "estimated_mass_kg": "each corner is scheduled on its own mass",
     "delay_profile": "its four delay lines are constant (delay_s)",
@@ -769,10 +769,10 @@ def _whole_car_loop(car: WholeCar, names: inputs.Names, *, quarter_car_only: dic
     from suite import checks
 
     for keyword, value in quarter_car_only.items():
-        if keyword not in QUARTER_CAR_ONLY:
+        if keyword not in _QUARTER_CAR_ONLY:
             raise TypeError(f"a whole-car scenario got an unexpected keyword {keyword!r}")
         if value not in (None, (), []):
-            why = QUARTER_CAR_ONLY[keyword]
+            why = _QUARTER_CAR_ONLY[keyword]
             for word in ("load_case", "delay_s"):
                 why = why.replace(word, names(word))
             raise ScenarioError(f"{names(keyword)} does not apply to a whole car: {why}")
@@ -807,7 +807,7 @@ def whole_car_bump_scenario(car: WholeCar, controllers: tuple[Controller, ...], 
     on `bump_side` ("left", "right" or "both", the default; a half car has both), every
     keyword checked once and named by `names`. The quarter car's mass_kg,
     estimated_mass_kg, delay_profile, mass_estimator and load_events are refused when given
-    (QUARTER_CAR_ONLY); allow_mass_outside_range schedules a corner outside its axle's range
+    (_QUARTER_CAR_ONLY); allow_mass_outside_range schedules a corner outside its axle's range
     at its own mass instead of clipping it."""
     from suite import checks
 
@@ -816,7 +816,7 @@ def whole_car_bump_scenario(car: WholeCar, controllers: tuple[Controller, ...], 
         timestep_s=timestep_s, tyre_damping_n_s_per_m=tyre_damping_n_s_per_m, effects=effects,
         allow_mass_outside_range=allow_mass_outside_range)
     side = "both" if bump_side is None else checks.string(names("bump_side"), bump_side,
-                                                          choices=BUMP_SIDES)
+                                                          choices=_BUMP_SIDES)
     if not car.is_full and side != "both":
         raise ScenarioError(f"{names('bump_side')} {side}: a half car has one track (no roll); "
                             f"use both")
