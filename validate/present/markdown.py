@@ -26,7 +26,7 @@ from validate.scenarios.report import (
 )
 
 
-def cell(text: object) -> str:
+def _cell(text: object) -> str:
     """A table cell: pipes escaped, so that '|x1|/z_max' stays one cell."""
     return str(text).replace("|", "\\|")
 
@@ -36,9 +36,9 @@ def table(header: list[str], rows: list[list[object]]) -> list[str]:
     for row in rows:
         if len(row) != len(header):
             raise ValueError(f"markdown row has {len(row)} cells for {len(header)} columns: {row}")
-    lines = ["| " + " | ".join(cell(h) for h in header) + " |",
+    lines = ["| " + " | ".join(_cell(h) for h in header) + " |",
              "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(cell(c) for c in row) + " |" for row in rows]
+    lines += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in rows]
     return lines + [""]
 
 
