@@ -288,56 +288,75 @@ def test_a_step_that_misbehaves_mid_run_is_exit_4_naming_the_controller_and_step
     assert "Traceback" not in err
 
 
+def _bump_argv(spec, *extra):
+    return [str(BIN / "validate"), "bump", "--mass", "256", "--controller", "passive",
+            "--timestep-s", "0.001", "--no-recording", *extra, "--python-controller", spec]
+
+
+@pytest.fixture(scope="module")
+def process_runs(tmp_path_factory):
+    """Every subprocess run of this section, started at once and each waited for by its test:
+    most of their time is the budgets' waiting on the wall clock (5 s for a sleeping step, 5 s
+    more for the hard stop), which overlaps instead of adding up; each is its own process."""
+    d = tmp_path_factory.mktemp("processes")
+    (d / "ctrl.py").write_text(CONTROLLERS_PY)
+    (d / "quits.py").write_text("import os\nos._exit(0)\n")
+    argv = {b: _bump_argv(f"{d}/ctrl.py:Late_{b}") for b in ("os_exit", "swallow", "exit")}
+    argv |= {b: _bump_argv(f"{d}/ctrl.py:Late_{b}", "--json", str(d / f"{b}.json"))
+             for b in ("sleep", "spin")}
+    argv["quits"] = _bump_argv(f"{d}/quits.py:C")
+    procs = {name: subprocess.Popen(a, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                    text=True, cwd=d) for name, a in argv.items()}
+
+    def finished(name: str) -> subprocess.CompletedProcess:
+        out, err = procs[name].communicate(timeout=300)
+        return subprocess.CompletedProcess(argv[name], procs[name].returncode, out, err)
+
+    yield finished, d
+    for proc in procs.values():
+        proc.kill()
+        proc.communicate()
+
+
 @pytest.mark.parametrize("behaviour, why", [
     ("sleep", "step() did not return within 5 s and was stopped"),
     ("spin", "step() used its budget of 1 s of CPU time and was stopped")])
-def test_a_step_that_hangs_is_stopped_and_the_process_ends_cleanly(code_dir, tmp_path,
-                                                                   behaviour, why):
+def test_a_step_that_hangs_is_stopped_and_the_process_ends_cleanly(process_runs, behaviour,
+                                                                   why):
     """A subprocess: the budget stops a sleeping step() by the wall clock and a spinning one by
     its CPU time (so a step that only waits for a core on a loaded machine is not stopped);
     exit 4, one line naming which budget ran out, no file written."""
-    out_json = tmp_path / "out.json"
-    done = subprocess.run([str(BIN / "validate"), "bump", "--mass", "256", "--controller",
-                           "passive", "--timestep-s", "0.001", "--no-recording", "--json",
-                           str(out_json), "--python-controller",
-                           f"{code_dir}/ctrl.py:Late_{behaviour}"],
-                          capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    finished, d = process_runs
+    done = finished(behaviour)
     assert done.returncode == EXIT_CONTROLLER_FAILED, done.stderr
     last = done.stderr.splitlines()[-1]
     assert f"python controller 'late-{behaviour}' at step " in last and why in last, last
-    assert "Traceback" not in done.stderr and not out_json.exists()
+    assert "Traceback" not in done.stderr and not (d / f"{behaviour}.json").exists()
 
 
-def _bump_subprocess(code_dir, tmp_path, spec):
-    return subprocess.run([str(BIN / "validate"), "bump", "--mass", "256", "--controller",
-                           "passive", "--timestep-s", "0.001", "--no-recording",
-                           "--python-controller", spec],
-                          capture_output=True, text=True, timeout=300, cwd=tmp_path)
-
-
-def test_os_exit_in_step_or_on_import_is_exit_4_not_a_silent_exit_0(code_dir, tmp_path):
-    done = _bump_subprocess(code_dir, tmp_path, f"{code_dir}/ctrl.py:Late_os_exit")
+def test_os_exit_in_step_or_on_import_is_exit_4_not_a_silent_exit_0(process_runs):
+    finished, _ = process_runs
+    done = finished("os_exit")
     assert done.returncode == EXIT_CONTROLLER_FAILED, done.stderr
     assert "step() called os._exit(0)" in done.stderr.splitlines()[-1]
-    (tmp_path / "quits.py").write_text("import os\nos._exit(0)\n")
-    done = _bump_subprocess(code_dir, tmp_path, f"{tmp_path}/quits.py:C")
+    done = finished("quits")
     assert done.returncode == EXIT_BAD_INPUT, done.stderr
     assert "os._exit(0)" in done.stderr and len(done.stderr.strip().splitlines()) == 1
 
 
 @pytest.mark.parametrize("behaviour", ["swallow"])
-def test_a_step_that_will_not_stop_ends_the_process_with_exit_4(code_dir, tmp_path, behaviour):
+def test_a_step_that_will_not_stop_ends_the_process_with_exit_4(process_runs, behaviour):
     """A step that swallows the budget's interrupt is ended by the watchdog's hard stop: one
     line, exit 4, never a hang. (One long C call that holds the GIL, such as
     sum(range(10**11)), cannot be stopped from inside the process: README says so.)"""
-    done = _bump_subprocess(code_dir, tmp_path, f"{code_dir}/ctrl.py:Late_{behaviour}")
+    done = process_runs[0](behaviour)
     assert done.returncode == EXIT_CONTROLLER_FAILED, done.stderr
     last = done.stderr.strip().splitlines()[-1]
     assert f"python controller 'late-{behaviour}' at step" in last and "did not stop" in last
 
 
-def test_sys_exit_in_step_does_not_end_the_process_with_exit_0(code_dir, tmp_path):
-    done = _bump_subprocess(code_dir, tmp_path, f"{code_dir}/ctrl.py:Late_exit")
+def test_sys_exit_in_step_does_not_end_the_process_with_exit_0(process_runs):
+    done = process_runs[0]("exit")
     assert done.returncode == EXIT_CONTROLLER_FAILED, done.stderr
     assert "sys.exit(0)" in done.stderr and done.stdout == ""
 
