@@ -96,7 +96,7 @@ from validate.sim.profiles import RoadProfile
 from validate.sim.roads import Bump, kmh_to_m_per_s
 from validate.sim.timegrid import delay_steps
 
-__all__ = ["bump", "random_road", "compare", "controller", "load_vehicle", "BumpResult",
+__all__ = ["bump", "random_road", "road", "frf", "compare", "controller", "load_vehicle", "BumpResult",
            "RandomResult", "CompareResult", "Effects", "Bump"]
 
 load_vehicle = designer_api.load_vehicle
