@@ -98,11 +98,12 @@ TIMESTEP_MATCH_S = 1e-15
 # Simulations per chunk, a power of two: 2^8 simulations x 6001 samples x 10 series x 8 B =
 # 123 MB; the batch's per-step Python overhead (~30 us) is then ~3 % of 2^8 x 4 us of physics.
 DEFAULT_CHUNK_SIMS = 2 ** 8
-# A batch's threads meet at every step, at a cost that does not shrink with the batch (~0.1 ms
-# of CPU a step on the loaded 2-core machine: 2 simulations cost 112 us a step on 2 threads,
-# 21 us on one; 32 cost the same either way; benchmarks/mujoco_step_cost.py --nsim): a thread
-# is worth it only for this many simulations of its own. Any thread count gives the same bits.
-MIN_SIMS_PER_THREAD = 32
+# A batch's threads meet at every step, at a CPU cost that does not shrink with the batch: on
+# the loaded 2-core machine 2 simulations cost 112 us of CPU a step on 2 threads, 21 us on one;
+# 8 cost 171 against 101 (the wall time no shorter). A thread is given this many simulations
+# of its own: the report's 18-simulation bump batch keeps its 2 threads (its wall time on an
+# idle machine), compare's and a bump's few simulations run on one. Any count, the same bits.
+MIN_SIMS_PER_THREAD = 8
 
 
 @dataclass(frozen=True)
