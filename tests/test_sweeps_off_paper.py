@@ -227,7 +227,7 @@ def test_jitter_without_a_controller_for_another_car_is_one_line(suv, capsys, tm
                  str(tmp_path / "j")])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == EXIT_BAD_INPUT and len(err) == 1
-    assert "--gains FILE" in err[0] and "--allow-foreign-gains" in err[0]
+    assert "--controller-file FILE" in err[0] and "--allow-foreign-gains" in err[0]
     assert not (tmp_path / "j").exists()
 
 
