@@ -140,7 +140,8 @@ class RandomScenario:
     extensions: LoopExtensions = PAPER_LOOP
     # False only for a part of a split scenario (`split_random`): no passive reference added.
     with_passive: bool = True
-    # MuJoCo batch threads (0: every core); a part run beside others in a pool takes 1.
+    # MuJoCo batch threads (0: as many as the batch keeps busy, validate.sim.batch.batch_threads,
+    # and as many batches side by side as there are cores); a part run beside others takes 1.
     batch_threads: int = 0
     # ISO 2631-1 a_w of the sprung acceleration per road (`validate random`; off in sweeps,
     # whose figures do not show it: it costs a filter pass per simulation).
