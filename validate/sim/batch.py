@@ -99,10 +99,12 @@ TIMESTEP_MATCH_S = 1e-15
 # 123 MB; the batch's per-step Python overhead (~30 us) is then ~3 % of 2^8 x 4 us of physics.
 DEFAULT_CHUNK_SIMS = 2 ** 8
 # A batch's threads meet at every step, at a CPU cost that does not shrink with the batch: on
-# the loaded 2-core machine 2 simulations cost 112 us of CPU a step on 2 threads, 21 us on one;
-# 8 cost 171 against 101 (the wall time no shorter). A thread is given this many simulations
-# of its own: the report's 18-simulation bump batch keeps its 2 threads (its wall time on an
-# idle machine), compare's and a bump's few simulations run on one. Any count, the same bits.
+# the loaded 2-core machine 2 simulations cost 112 us of CPU a step on 2 threads, 21 us on one,
+# 8 cost 171 against 101, and 18 cost 1.3 times the CPU in the same wall time (no core was
+# free to run the second thread). So a thread is given this many simulations of its own, and
+# a second thread only a core the load leaves idle: the report's 18-simulation bump keeps its
+# 2 threads on an idle machine, a busy one (CI's test workers) runs every batch on one. Any
+# thread count gives the same bits.
 MIN_SIMS_PER_THREAD = 8
 
 
@@ -597,10 +599,16 @@ def rollout_mujoco_batch(models: Sequence[QuarterCarModel], control: np.ndarray 
 
 def batch_threads(nsim: int, nthread: int = 0) -> int:
     """The threads a MuJoCo batch of nsim simulations steps on: `nthread`, or for 0 one per
-    MIN_SIMS_PER_THREAD simulations, at least one and at most one per CPU."""
+    MIN_SIMS_PER_THREAD simulations, at least one, at most one per idle CPU (the CPUs less
+    the last minute's load average, this process counted as idle)."""
     if nthread:
         return nthread
-    return max(1, min(os.cpu_count() or 1, nsim // MIN_SIMS_PER_THREAD))
+    cpus = os.cpu_count() or 1
+    try:
+        idle = cpus - int(os.getloadavg()[0]) + 1
+    except (AttributeError, OSError):  # no load average here (Windows): every CPU
+        idle = cpus
+    return max(1, min(cpus, idle, nsim // MIN_SIMS_PER_THREAD))
 
 
 def _without_idle_stages(model: mujoco.MjModel) -> mujoco.MjModel:
