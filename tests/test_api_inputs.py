@@ -164,6 +164,8 @@ CASES = (
        ("validate.compare", "delays_s", [0.0, 2.0], ScenarioError),  # over the 1 s cap
        ("validate.compare", "n_roads", 0, InputError),
        ("validate.compare", "seed", -1, InputError),
+       ("validate.compare", "bump_timestep_s", 3e-4, InputError),  # 1 ms not whole steps of it
+       ("validate.compare", "bump_timestep_s", "1e-3", InputError),
        ("validate.compare", "gamma2", "20", InputError),
        ("validate.compare", "gamma2", 0, InputError),
        ("validate.compare", "effects", 1, InputError),

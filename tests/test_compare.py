@@ -106,6 +106,9 @@ def test_compare_prints_a_leaderboard_that_fits_a_terminal(compared):
     (["--controllers", "lqr,lqr"], "names one twice"),
     (["--tests", "0"], "--tests must be in [1, 200], got 0"),
     (["--gamma2", "nan"], "--gamma2 must be finite and > 0"),
+    (["--bump-timestep-s", "3e-4"], "--bump-timestep-s 0.0003: the random roads' step 0.001 s "
+                                    "must be a whole number of bump steps"),
+    (["--bump-timestep-s", "0"], "--bump-timestep-s: timestep must be in (0,"),
 ])
 def test_bad_compare_input_is_one_line_and_exit_2(tmp_path, capsys, argv, message):
     out = tmp_path / "out"
@@ -120,7 +123,12 @@ def test_the_api_compares_with_the_same_checks():
 
     with pytest.raises(InputError, match="masses_kg 200 kg is outside the design range"):
         validate.compare(["skyhook"], masses_kg=(200.0,))
-    result = validate.compare(["skyhook"], masses_kg=(320.0,), delays_s=(0.0,), n_roads=1)
+    with pytest.raises(InputError, match="bump_timestep_s 0.0003: the random roads' step"):
+        validate.compare(["skyhook"], bump_timestep_s=3e-4)
+    # the quick bump step (a tenth of the paper's bump's steps): the same checks and verdict
+    result = validate.compare(["skyhook"], masses_kg=(320.0,), delays_s=(0.0,), n_roads=1,
+                              bump_timestep_s=1e-3)
+    assert result.config.bump_timestep_s == 1e-3
     (standing,) = result.standings
     assert standing.name == "skyhook" and standing.keeps
     assert standing.delay_margin_s == pytest.approx(min(result.standing("skyhook")

@@ -30,7 +30,8 @@ def road():
 
 @pytest.fixture(scope="module")
 def leaderboard():
-    return validate.compare(["skyhook"], masses_kg=[320], delays_s=[0.0], n_roads=1)
+    return validate.compare(["skyhook"], masses_kg=[320], delays_s=[0.0], n_roads=1,
+                            bump_timestep_s=1e-3)
 
 
 def test_bump_by_name_and_by_index(bump):

@@ -34,7 +34,7 @@ SAFE = re.compile(r"[A-Za-z0-9._+@-]+(~[0-9a-f]{12})?\.rrd")
 # A bump on a coarse time step: the same checks and files, a fraction of the work.
 FAST_BUMP = ["bump", "--mass", "256", "--timestep-s", "0.005"]
 FAST_COMPARE = ["compare", "--controllers", "skyhook", "--masses", "320", "--delays-ms", "0",
-                "--tests", "1"]
+                "--tests", "1", "--bump-timestep-s", "1e-3"]
 
 
 def tree(root: Path) -> dict[str, bytes | None]:

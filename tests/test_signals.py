@@ -257,7 +257,8 @@ def test_sigterm_before_any_gains_were_evaluated_writes_nothing_and_ends_at_once
 
 # --smoke: the smallest run that still has many pool tasks left after the first
 SWEEPS = {"envelope": ["--smoke"], "report": ["--smoke"],
-          "compare": ["--controllers", "paper-state,skyhook", "--masses", "256,384", "--tests", "2"]}
+          "compare": ["--controllers", "paper-state,skyhook", "--masses", "256,384", "--tests", "2",
+                      "--bump-timestep-s", "1e-3"]}
 
 
 @pytest.mark.parametrize("command", list(SWEEPS))
@@ -331,7 +332,8 @@ def test_sigterm_while_compare_writes_leaves_the_earlier_folder_and_no_partial(t
     before = _earlier(out, "validate compare", "compare.md")
     proc, stderr = _interrupt_while_writing(
         ["validate", "compare", "--controllers", "paper-state", "--masses", "320",
-         "--delays-ms", "0", "--tests", "1", "--out", str(out)], out, signal.SIGTERM)
+         "--delays-ms", "0", "--tests", "1", "--bump-timestep-s", "1e-3", "--out", str(out)],
+        out, signal.SIGTERM)
     assert proc.returncode == EXIT_INTERRUPTED, stderr
     assert "Traceback" not in stderr and stderr.strip().endswith("interrupted by SIGTERM")
     assert [p.name for p in tmp_path.iterdir()] == ["cmp"]  # no .cmp.partial-*, no lock

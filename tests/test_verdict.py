@@ -178,7 +178,8 @@ def test_compare_that_breaks_a_limit_exits_1_with_strict(tmp):
     tight = _tight(tmp, "paper-table-1")
     code, out, err = _run(validate_main, [
         "compare", "--vehicle", tight, "--controllers", "skyhook", "--masses", "320",
-        "--delays-ms", "0", "--tests", "1", "--out", str(tmp / "compare"), "--strict"])
+        "--delays-ms", "0", "--tests", "1", "--bump-timestep-s", "1e-3", "--out",
+        str(tmp / "compare"), "--strict"])
     assert code == EXIT_VERDICT, err[-2000:]
     line = _verdict(out)
     assert line.startswith("verdict: skyhook broke suspension travel"), line

@@ -77,7 +77,7 @@ from validate.scenarios import compare as compare_scenario
 from validate.scenarios import frf as frf_scenario
 from validate.scenarios.bump import BumpResult, bump_scenario, run_bump
 from validate.scenarios.compare import CompareConfig, CompareResult, run_compare
-from validate.scenarios.inputs import Names, Option
+from validate.scenarios.inputs import Names, Option, time_step
 from validate.scenarios.random import RandomResult, random_road_scenario, run_random
 from validate.scenarios.road import DEFAULT_LEAD_IN_S, RoadResult, road_scenario, run_road
 from validate.scenarios.whole_car import (
@@ -94,7 +94,7 @@ from validate.sim.delay import DelayProfile
 from validate.sim.load import LoadEvent
 from validate.sim.profiles import RoadProfile
 from validate.sim.roads import Bump, kmh_to_m_per_s
-from validate.sim.timegrid import delay_steps
+from validate.sim.timegrid import delay_steps, is_whole_steps
 
 __all__ = ["bump", "random_road", "road", "frf", "compare", "controller", "load_vehicle", "BumpResult",
            "RandomResult", "CompareResult", "Effects", "Bump"]
@@ -606,7 +606,8 @@ def compare(controllers: Sequence[ControllerLike] = compare_scenario.BUILTIN_CON
             vehicle: VehicleLike = None, masses_kg: Sequence[float] | None = None,
             delays_s: Sequence[float] | None = None, n_roads: int = compare_scenario.DEFAULT_N_ROADS,
             seed: int = 0, gamma2: float = DEFAULT_GAMMA2, effects: Effects | None = None,
-            allow_mass_outside_range: bool = False, allow_foreign_gains: bool = False,
+            bump_timestep_s: float = BUMP_TIMESTEP_S, allow_mass_outside_range: bool = False,
+            allow_foreign_gains: bool = False,
             progress: Callable[[str], None] | None = None) -> CompareResult:
     """`validate compare`: the controllers (passive added as the reference) at every mass and
     delay, on both models, with exact analysis and certificates.
@@ -632,6 +633,9 @@ def compare(controllers: Sequence[ControllerLike] = compare_scenario.BUILTIN_CON
         The GH2 bound gamma_2 of the certificates [-], in [1e-3, 1e6].
     effects : Effects or None
         MuJoCo-only effects (default None: the vehicle's).
+    bump_timestep_s : float
+        The bump runs' time step [s] (default 1e-4, the paper's bump; 1e-3 is a quick look),
+        the random roads' 1 ms step a whole number of them.
     allow_mass_outside_range : bool
         Run masses outside the design range (with a UserWarning).
     allow_foreign_gains : bool
@@ -650,9 +654,13 @@ def compare(controllers: Sequence[ControllerLike] = compare_scenario.BUILTIN_CON
         Naming the keyword and the value, before any simulation or design.
     """
     masses = None if masses_kg is None else checks.numbers_of("masses_kg", masses_kg, positive=True)
+    bump_dt = time_step(Names({"timestep_s": "bump_timestep_s"}), bump_timestep_s)
+    if not is_whole_steps(RANDOM_TIMESTEP_S, bump_dt):  # one delay grid serves both
+        raise InputError(f"bump_timestep_s {bump_dt!r}: the random roads' step "
+                         f"{RANDOM_TIMESTEP_S:g} s must be a whole number of bump steps")
     delays = None if delays_s is None else checks.numbers_of("delays_s", delays_s, nonnegative=True)
     for i, d in enumerate(delays or ()):
-        for dt in (BUMP_TIMESTEP_S, RANDOM_TIMESTEP_S):
+        for dt in (bump_dt, RANDOM_TIMESTEP_S):
             checks.prefixed(f"delays_s[{i}]", lambda d=d, dt=dt: delay_steps(d, dt))
     n_roads = checks.integer("n_roads", n_roads, minimum=1)
     seed = checks.integer("seed", seed, minimum=0)
@@ -674,7 +682,7 @@ def compare(controllers: Sequence[ControllerLike] = compare_scenario.BUILTIN_CON
         raise InputError("controllers must name at least one controller besides passive")
     config = CompareConfig(controllers=chosen, vehicle=v, masses_kg=masses, delays_s=delays,
                            effects=effects or Effects.of_vehicle(v), n_roads=n_roads, seed=seed,
-                           gamma2=gamma2)
+                           gamma2=gamma2, bump_timestep_s=bump_dt)
     config.check()
     return run_compare(config, progress=progress)
 

@@ -42,6 +42,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "numbers)")
     p.add_argument("--seed", type=cli.integer, default=0, metavar="S",
                    help="seed of the random roads (default 0)")
+    p.add_argument("--bump-timestep-s", type=cli.number, default=options.BUMP_TIMESTEP_S,
+                   metavar="DT", help=f"time step of the bump runs (default "
+                                      f"{options.BUMP_TIMESTEP_S:g} s, the paper's bump; 1e-3 s "
+                                      f"is a quick look: a tenth of the steps, the peaks moved "
+                                      f"by a few tenths of a percent)")
     p.add_argument("--gamma2", type=cli.number, default=DEFAULT_GAMMA2, metavar="G",
                    help=f"GH2 level of the certificates and of a paper design made for another "
                         f"vehicle (default {DEFAULT_GAMMA2:g}; a gains file's own wins)")
@@ -108,9 +113,14 @@ def _config_from_args(args: argparse.Namespace, *, progress=None):
     """The `CompareConfig` of the options, every input checked (InputError otherwise); the
     paper's designs for another vehicle are designed here (with progress)."""
     from validate.scenarios.compare import DEFAULT_N_ROADS, CompareConfig, controllers_of
-    from validate.sim.defaults import BUMP_TIMESTEP_S, RANDOM_TIMESTEP_S
+    from validate.sim.defaults import RANDOM_TIMESTEP_S
+    from validate.sim.timegrid import is_whole_steps
 
     vehicle = options.vehicle_from_args(args)
+    bump_dt = options.timestep_from_args(args, "--bump-timestep-s")
+    if not is_whole_steps(RANDOM_TIMESTEP_S, bump_dt):  # one delay grid serves both
+        raise InputError(f"--bump-timestep-s {args.bump_timestep_s!r}: the random roads' step "
+                         f"{RANDOM_TIMESTEP_S:g} s must be a whole number of bump steps")
     names, paths = _selection(args)
     loaded = options.load_controller_files(paths, vehicle, allow_foreign=args.allow_foreign_gains,
                                            python=options.python_controller_args(args),
@@ -129,8 +139,8 @@ def _config_from_args(args: argparse.Namespace, *, progress=None):
             if d * 1e-3 > MAX_DELAY_S:
                 raise InputError(f"--delays-ms {d:g} is over the cap of {MAX_DELAY_S * 1e3:g} ms "
                                  f"(the largest delay the suite simulates)")
-        delays = tuple(options.delay_from_args(d, max(BUMP_TIMESTEP_S, RANDOM_TIMESTEP_S),
-                                               "--delays-ms") for d in delays_ms)
+        delays = tuple(options.delay_from_args(d, RANDOM_TIMESTEP_S, "--delays-ms")
+                       for d in delays_ms)
         _check_delays_within_bound(f"--delays-ms {args.delays_ms!r}", delays, vehicle)
     n_roads = DEFAULT_N_ROADS if args.tests is None else cli.count("--tests", args.tests,
                                                                     maximum=_MAX_TESTS)
@@ -143,7 +153,7 @@ def _config_from_args(args: argparse.Namespace, *, progress=None):
     controllers = controllers_of(names, vehicle, loaded, gamma2=gamma2, progress=progress)
     config = CompareConfig(controllers=controllers, vehicle=vehicle, masses_kg=masses,
                            delays_s=delays, effects=effects, n_roads=n_roads, seed=args.seed,
-                           gamma2=gamma2)
+                           gamma2=gamma2, bump_timestep_s=bump_dt)
     config.check()
     return config
 
