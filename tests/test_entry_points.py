@@ -70,7 +70,7 @@ def test_published_gains_on_another_vehicle_are_refused_naming_the_flag(suv, cap
                                                                        selection):
     code, out, err = run("validate", [command, "--vehicle", str(suv), "--mass", "460",
                                       "--controller", selection, "--no-recording"], capsys)
-    line = one_line_error(code, err, "--allow-foreign-gains", "--gains FILE", "light-suv-corner",
+    line = one_line_error(code, err, "--allow-foreign-gains", "--controller-file FILE", "light-suv-corner",
                           f"--controller {selection}")
     assert out == "" and "no published" in line
 
@@ -249,7 +249,7 @@ def test_the_api_runs_the_half_car_on_random_roads():
 def test_whole_car_refusal_and_a_quiet_passive_run(tmp_path, capsys):
     code, _, err = run("validate", ["bump", "--vehicle", "commonroad-bmw-320i", "--controller",
                                     "all", "--no-recording"], capsys)
-    one_line_error(code, err, "--allow-foreign-gains", "--gains FILE", "commonroad-bmw-320i")
+    one_line_error(code, err, "--allow-foreign-gains", "--controller-file FILE", "commonroad-bmw-320i")
     out = tmp_path / "p.json"
     code, printed, err = run("validate", ["bump", "--vehicle", "commonroad-bmw-320i",
                                           "--load-case", "driver", "--bump-height-m", "0.02",

@@ -30,7 +30,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import welch
 
 from suite.errors import InputError
 from validate.analysis.iri import check_uniform_profile
@@ -109,6 +108,8 @@ def classify(distance_m: np.ndarray, elevation_m: np.ndarray) -> Iso8608Result:
     segment_m = nperseg * dx
     n_lo = max(_ISO_BAND_CYCLE_PER_M[0], 2.0 / segment_m)
     n_hi = min(_ISO_BAND_CYCLE_PER_M[1], 0.25 / dx)
+    from scipy.signal import welch  # here, not at import: scipy.signal costs ~0.8 s to import
+
     n, psd = welch(y, fs=1.0 / dx, window="hann", nperseg=max(nperseg, 1),
                    noverlap=int(nperseg * _WELCH_OVERLAP), detrend="linear", scaling="density")
     band = (n >= n_lo) & (n <= n_hi) & (psd > 0)

@@ -38,7 +38,7 @@ FULL_N_ROADS, REDUCED_N_ROADS, SMOKE_N_ROADS = 50, 4, 1
 SMOKE_BUMP_TIMESTEP_S = 1e-3
 # ... and solves no LMI (each takes seconds): its certificates say where to get them.
 SMOKE_CERTIFICATE = {"available": False, "reason": "not computed in a smoke-size run (designer "
-                                                   "certify --gains FILE gives it)"}
+                                                   "certify --controller-file FILE gives it)"}
 # Figs. 5/9 sweep the delay over [0, tau_bar] in 10 steps (0-50 ms in 5 ms for the paper);
 # Figs. 6/10 show the PSD at a fifth of the bound (the paper's 10 ms). Every delay is put on
 # the run's time grid (validate.sim.timegrid.delay_grid_s), so any bound works.

@@ -125,7 +125,7 @@ def select_controllers(selection: str, gains: Sequence = (), *, published: bool 
             chosen.append(Controller(n, spec, published_note and published_note(spec)))
         elif selection != "all":
             raise InputError(f"there are no published {n}-feedback gains for this vehicle (the "
-                             f"paper's are for its Table 1 car): give --gains FILE designed for it")
+                             f"paper's are for its Table 1 car): give --controller-file FILE designed for it")
     used = {id(c.spec) for c in chosen}
     chosen += [Controller(g.name, g) for g in gains if id(g) not in used]
     names_seen = [c.name for c in chosen]
@@ -151,7 +151,7 @@ def missing_published(selection: str, gains: Sequence = ()) -> tuple[str, ...]:
 
 def published_refusal(option: str, missing: Sequence[str], vehicle_name: str, *,
                       allow_flag: str = "--allow-foreign-gains",
-                      files_flag: str = "--gains FILE") -> InputError:
+                      files_flag: str = "--controller-file FILE") -> InputError:
     """The one line that refuses a selection of published gains on a vehicle they are not
     designed for, naming what the user can give instead."""
     kinds = " and ".join(f"{n}-feedback" for n in missing)
