@@ -17,6 +17,7 @@ is printed: another busy process on a 2-core machine makes the 2-worker numbers 
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import time
 from dataclasses import replace
@@ -68,8 +69,11 @@ def main() -> None:
     print(f"load average before: {os.getloadavg()[0]:.2f} (cores: {os.cpu_count()})")
     results = {}
     for workers in (1, 2):
+        # silence_logs: a worker's last heartbeat can race the scheduler's shutdown and log a
+        # harmless traceback over the benchmark's output
         with distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                      host="127.0.0.1", dashboard_address=None) as cluster:
+                                      host="127.0.0.1", dashboard_address=None,
+                                      silence_logs=logging.CRITICAL) as cluster:
             _random_roads(cluster.scheduler_address, 2)  # warm the workers' imports
             seconds, steps = _random_roads(cluster.scheduler_address, args.roads)
             cert_s = _certificates(cluster.scheduler_address, args.evaluations)
