@@ -366,22 +366,13 @@ class ControlLaw:
     def command(self, k: int, t_s: float, x: np.ndarray) -> np.ndarray:
         """The commands u_k (nsim,) for the states x_k (nsim, 4) at step k, time t_s."""
         if self._every_step and not self._python:  # every simulation updates: nothing held
-            if not self._order:
-                return np.einsum("ij,ij->i", self._D, x)
-            u = np.einsum("ij,ij->i", self._C, self._xc) + np.einsum("ij,ij->i", self._D, x)
-            self._xc = (np.einsum("ijl,il->ij", self._A, self._xc)
-                        + np.einsum("ijl,il->ij", self._B, x))
+            u, self._xc = self._linear_step(x)
             return u
         update = (k % self._period) == 0
-        u = self._held.copy()
+        u_new, xc_new = self._linear_step(x)
         if self._order:
-            u_new = np.einsum("ij,ij->i", self._C, self._xc) + np.einsum("ij,ij->i", self._D, x)
-            xc_new = (np.einsum("ijl,il->ij", self._A, self._xc)
-                      + np.einsum("ijl,il->ij", self._B, x))
             self._xc = np.where(update[:, None], xc_new, self._xc)
-        else:
-            u_new = np.einsum("ij,ij->i", self._D, x)
-        u = np.where(update, u_new, u)
+        u = np.where(update, u_new, self._held)
         for i in self._python:
             if update[i]:
                 def where(i=i):  # formatted only if the step fails
@@ -390,6 +381,14 @@ class ControlLaw:
                 u[i] = checked_step(self._objects[i], t_s, self._C_y[i] @ x[i], where=where)
         self._held = u
         return u
+
+    def _linear_step(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(u, x_c,k+1) of every linear controller updating on the states x (nsim, 4):
+        u = C_d x_c + D_d x, x_c,k+1 = A_d x_c + B_d x; a static law (order 0) keeps x_c."""
+        if not self._order:
+            return np.einsum("ij,ij->i", self._D, x), self._xc
+        u = np.einsum("ij,ij->i", self._C, self._xc) + np.einsum("ij,ij->i", self._D, x)
+        return u, (np.einsum("ijl,il->ij", self._A, self._xc) + np.einsum("ijl,il->ij", self._B, x))
 
 
 def _vertices(c: Controller) -> tuple[float, ...] | None:
