@@ -77,7 +77,7 @@ from validate.scenarios import compare as compare_scenario
 from validate.scenarios import frf as frf_scenario
 from validate.scenarios.bump import BumpResult, bump_scenario, run_bump
 from validate.scenarios.compare import CompareConfig, CompareResult, run_compare
-from validate.scenarios.inputs import Names, Option, time_step
+from validate.scenarios.inputs import Names, Option
 from validate.scenarios.random import RandomResult, random_road_scenario, run_random
 from validate.scenarios.road import DEFAULT_LEAD_IN_S, RoadResult, road_scenario, run_road
 from validate.scenarios.whole_car import (
@@ -94,7 +94,7 @@ from validate.sim.delay import DelayProfile
 from validate.sim.load import LoadEvent
 from validate.sim.profiles import RoadProfile
 from validate.sim.roads import Bump, kmh_to_m_per_s
-from validate.sim.timegrid import delay_steps, is_whole_steps
+from validate.sim.timegrid import delay_steps
 
 __all__ = ["bump", "random_road", "road", "frf", "compare", "controller", "load_vehicle", "BumpResult",
            "RandomResult", "CompareResult", "Effects", "Bump"]
@@ -654,10 +654,8 @@ def compare(controllers: Sequence[ControllerLike] = compare_scenario.BUILTIN_CON
         Naming the keyword and the value, before any simulation or design.
     """
     masses = None if masses_kg is None else checks.numbers_of("masses_kg", masses_kg, positive=True)
-    bump_dt = time_step(Names({"timestep_s": "bump_timestep_s"}), bump_timestep_s)
-    if not is_whole_steps(RANDOM_TIMESTEP_S, bump_dt):  # one delay grid serves both
-        raise InputError(f"bump_timestep_s {bump_dt!r}: the random roads' step "
-                         f"{RANDOM_TIMESTEP_S:g} s must be a whole number of bump steps")
+    bump_dt = compare_scenario.bump_timestep(Names({"timestep_s": "bump_timestep_s"}),
+                                             bump_timestep_s)
     delays = None if delays_s is None else checks.numbers_of("delays_s", delays_s, nonnegative=True)
     for i, d in enumerate(delays or ()):
         for dt in (bump_dt, RANDOM_TIMESTEP_S):

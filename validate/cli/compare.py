@@ -112,15 +112,16 @@ def _selection(args: argparse.Namespace) -> tuple[list[str], list[str]]:
 def _config_from_args(args: argparse.Namespace, *, progress=None):
     """The `CompareConfig` of the options, every input checked (InputError otherwise); the
     paper's designs for another vehicle are designed here (with progress)."""
-    from validate.scenarios.compare import DEFAULT_N_ROADS, CompareConfig, controllers_of
+    from validate.scenarios.compare import (
+        DEFAULT_N_ROADS,
+        CompareConfig,
+        bump_timestep,
+        controllers_of,
+    )
     from validate.sim.defaults import RANDOM_TIMESTEP_S
-    from validate.sim.timegrid import is_whole_steps
 
     vehicle = options.vehicle_from_args(args)
-    bump_dt = options.timestep_from_args(args, "--bump-timestep-s")
-    if not is_whole_steps(RANDOM_TIMESTEP_S, bump_dt):  # one delay grid serves both
-        raise InputError(f"--bump-timestep-s {args.bump_timestep_s!r}: the random roads' step "
-                         f"{RANDOM_TIMESTEP_S:g} s must be a whole number of bump steps")
+    bump_dt = bump_timestep(options.names(timestep_s="--bump-timestep-s"), args.bump_timestep_s)
     names, paths = _selection(args)
     loaded = options.load_controller_files(paths, vehicle, allow_foreign=args.allow_foreign_gains,
                                            python=options.python_controller_args(args),

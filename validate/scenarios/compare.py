@@ -39,11 +39,12 @@ from suite.errors import InputError
 from validate.analysis.metrics import Metrics
 from validate.scenarios import results
 from validate.scenarios.bump import BumpResult, BumpScenario, run_bumps_on
+from validate.scenarios.inputs import Names, time_step
 from validate.scenarios.random import RandomResult, RandomScenario, run_random_split
 from validate.sim.controllers import Controller
 from validate.sim.defaults import BUMP_TIMESTEP_S, RANDOM_TIMESTEP_S
 from validate.sim.roads import Bump, kmh_to_m_per_s
-from validate.sim.timegrid import floor_to_grid_s
+from validate.sim.timegrid import floor_to_grid_s, is_whole_steps
 
 # The built-in controllers, each computed from the vehicle: the paper's designs (published
 # for its Table 1 car; designed by `designer design`'s fast method for any other vehicle)
@@ -56,6 +57,17 @@ DEFAULT_N_ROADS = 4
 # covers the rest).
 DELAY_FRACTIONS = (0.0, 0.5, 1.0)
 MODELS = ("linear", "mujoco")
+
+
+def bump_timestep(names: Names, timestep_s: Any) -> float:
+    """The bump runs' time step [s] of `validate compare` and `validate.compare`, checked (a
+    time step, `names` naming it): the random roads' step must be a whole number of it, so one
+    delay grid serves both."""
+    dt = time_step(names, timestep_s)
+    if not is_whole_steps(RANDOM_TIMESTEP_S, dt):
+        raise InputError(f"{names('timestep_s')} {dt!r}: the random roads' step "
+                         f"{RANDOM_TIMESTEP_S:g} s must be a whole number of bump steps")
+    return dt
 
 
 @dataclass(frozen=True)
