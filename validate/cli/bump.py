@@ -77,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
 COMMAND = cli.Command(
     "bump", "the bump of eq. (43): Tables 2 and 4, Figs. 3, 4, 7, 8", add_arguments, run,
     description="Runs the bump of eq. (43) on the linear model and on MuJoCo for the passive "
-                "suspension and the paper's gains (or --controller-file files), and prints the peaks of "
+                "suspension and the paper's gains (or --controller-file FILE), and prints the peaks of "
                 "both models beside the paper's Tables 2/4. The last line is the verdict per "
                 "controller (hard limits, stability, MuJoCo against linear). Exit 0 done, 1 a rollout "
                 "diverged (or, with --strict, a controller under test broke a hard limit, "

@@ -361,7 +361,7 @@ def fmu_controller_args(args: argparse.Namespace) -> list[str]:
 
 def controllers_from_args(args: argparse.Namespace, selection: str | None = None, *,
                           name_by_role: bool = False):
-    """The controllers of --controller (or `selection`) and of the --controller-file files, each with
+    """The controllers of --controller (or `selection`) and of every --controller-file, each with
     its vehicle note. The published gains run on the paper's vehicle, and with
     --allow-foreign-gains on any other (noted as foreign in every table); the default is then
     all, else passive plus the files. --controller state|output|all that needs the published
